@@ -5,12 +5,14 @@ beside CONTACT's results.
 
 For every case (lateral shift y_ws = 0 ... 10 mm with yaw 2.4 mrad per mm) the wheelset is
 pressed down by 10 kN per wheel (height and roll solved, `contact.static_contact`) with
-both methods (hertz, nonhertz). Printed per contact, left wheel against CONTACT's exact
-solution (`mbench_a22_left.ref_out`), right wheel against CONTACT's KPEC variant
-(`mbench_a22_kpec.ref_out`, y_ws = 0, 0.5, 5 mm): penetration (CONTACT's approach), normal
-force, patch length (x) and width (y), maximum pressure. CONTACT's extents are those of its
-elements in contact (0.2 x 0.2 mm, edge to edge). Material: G = 82 GPa, nu = 0.28
-(E = 2 G (1 + nu)), as in the benchmark.
+three models: `hertz`, `nonhertz` (the paper's KP patch, eps = 0.55) and `nh-ellip`
+(the non-Hertzian path with the ellipticity-corrected KP scaling, `kp_scaling="ellipticity"`).
+Printed per wheel and contact: penetration (CONTACT's approach), normal force, patch
+length (x) and width (y), maximum pressure, and the ratios to CONTACT's exact solution
+(`mbench_a22_left.ref_out`, `mbench_a22_right.ref_out`); CONTACT's KPEC variant
+(`mbench_a22_kpec.ref_out`, right wheel, y_ws = 0, 0.5, 5 mm) is printed beside it.
+CONTACT's extents are those of its elements in contact (0.2 x 0.2 mm, edge to edge).
+Material: G = 82 GPa, nu = 0.28 (E = 2 G (1 + nu)), as in the benchmark.
 
 Coordinates: CONTACT's y_ws is positive towards the right rail and its yaw turns the front
 to the right; here shift = -y_ws and yaw = -yaw_CONTACT (track y to the left, z up).
@@ -64,14 +66,14 @@ def parse_ref_out(path):
     return cases
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--shared", default=str(pathlib.Path(__file__).resolve().parents[2] / "shared"))
-    parser.add_argument("--cases", type=int, nargs="+", default=list(range(1, 22)))
-    parser.add_argument("--ds", type=float, default=1e-4)
-    parser.add_argument("--dtheta-deg", type=float, default=5.0)
-    args = parser.parse_args(argv)
+MODELS = {"hertz": ("hertz", "constant"), "nonhertz": ("nonhertz", "constant"),
+          "nh-ellip": ("nonhertz", "ellipticity")}
 
+
+def benchmark_case(shared, ds=1e-4, dtheta_deg=5.0):
+    """Builds the benchmark once; returns `solve(case, model_name)` -> list of contact dicts
+    (side, zone, delta_um, fn_N, length_mm, width_mm, pmax_MPa, truncated) and the parsed
+    CONTACT references `{"left": [...], "right": [...], "kpec": {y_ws: rec}}`."""
     import math
 
     import wheelrail_jax  # noqa: F401
@@ -82,11 +84,15 @@ def main(argv=None):
     from wheelrail_jax.profiles._split import split_tread_flange
     from wheelrail_jax.track import tangent_track
 
-    shared = pathlib.Path(args.shared)
+    shared = pathlib.Path(shared)
     examples = shared / "data" / "contact-examples"
-    exact = parse_ref_out(examples / "mbench_a22_left.ref_out")
-    kpec_all = parse_ref_out(examples / "mbench_a22_kpec.ref_out")
-    kpec = {round(r["y_ws_mm"], 3): r for r in kpec_all[:3]}  # cases 1-3: KPEC
+    refs = {
+        "left": parse_ref_out(examples / "mbench_a22_left.ref_out"),
+        "right": parse_ref_out(examples / "mbench_a22_right.ref_out"),
+        # cases 1-3 of the file are KPEC (right wheel)
+        "kpec": {round(r["y_ws_mm"], 3): r
+                 for r in parse_ref_out(examples / "mbench_a22_kpec.ref_out")[:3]},
+    }
     wheel = wheel_profile(shared / "data" / "profiles" / "MBench_S1002_v3.prw")
     rail = rail_profile(shared / "data" / "profiles" / "MBench_UIC60_v3.prr")
     geometry = WheelsetGeometry.build(split_tread_flange(wheel), nominal_radius=0.46,
@@ -94,48 +100,66 @@ def main(argv=None):
     track = tangent_track(rail)
     g, nu = 82e9, 0.28
     material = Material(2 * g * (1 + nu), nu, g)
-    models = {m: ContactModel(method=m, material=material, ds=args.ds,
-                              dtheta=math.radians(args.dtheta_deg)) for m in ("hertz", "nonhertz")}
+    models = {name: ContactModel(method=m, kp_scaling=sc, material=material, ds=ds,
+                                 dtheta=math.radians(dtheta_deg))
+              for name, (m, sc) in MODELS.items()}
 
-    head = (f"{'case':>4} {'y_ws':>5} {'side':>5} {'zone':>6} {'source':>9} {'delta um':>9} "
-            f"{'N':>7} {'L mm':>6} {'W mm':>6} {'pmax':>6} {'d/ref':>6} {'L/ref':>6} {'W/ref':>6}")
-    print(head)
+    def solve(case, name):
+        ref = refs["left"][case - 1]
+        sol = static_contact(models[name], geometry, track, shift=-ref["y_ws_mm"] * 1e-3,
+                             yaw=-ref["yaw_rad"], vertical_load=1e4)
+        res = sol.result
+        active = np.asarray(res.in_contact)
+        out = []
+        for side_name, side in (("left", 0), ("right", 1)):
+            for zone in range(active.shape[1]):
+                if active[side, zone]:
+                    out.append({
+                        "side": side_name, "zone": geometry.zone_names[zone],
+                        "delta_um": float(res.penetration[side, zone]) * 1e6,
+                        "fn_N": float(res.normal_force[side, zone]),
+                        "length_mm": float(res.length[side, zone]) * 1e3,
+                        "width_mm": float(res.width[side, zone]) * 1e3,
+                        "pmax_MPa": float(res.max_pressure[side, zone]) / 1e6,
+                        "truncated": bool(np.asarray(res.truncated)[side, zone]),
+                        "converged": bool(sol.converged),
+                    })
+        return out
+
+    return solve, refs
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--shared", default=str(pathlib.Path(__file__).resolve().parents[2] / "shared"))
+    parser.add_argument("--cases", type=int, nargs="+", default=list(range(1, 22)))
+    parser.add_argument("--ds", type=float, default=1e-4)
+    parser.add_argument("--dtheta-deg", type=float, default=5.0)
+    args = parser.parse_args(argv)
+    solve, refs = benchmark_case(args.shared, args.ds, args.dtheta_deg)
+
+    print(f"{'case':>4} {'y_ws':>5} {'side':>5} {'zone':>6} {'source':>9} {'delta um':>9} "
+          f"{'N':>7} {'L mm':>6} {'W mm':>6} {'pmax':>6} {'d/ref':>6} {'L/ref':>6} {'W/ref':>6}")
     for case in args.cases:
-        ref = exact[case - 1]
-        y_ws, yaw = ref["y_ws_mm"], ref["yaw_rad"]
-        rows = [("left", "exact", ref)]
-        if round(y_ws, 3) in kpec:
-            rows.append(("right", "KPEC", kpec[round(y_ws, 3)]))
-        for side_name, source, r in rows:
-            print(f"{case:4d} {y_ws:5.1f} {side_name:>5} {'':>6} {source:>9} "
+        y_ws = refs["left"][case - 1]["y_ws_mm"]
+        sources = [("left", "exact", refs["left"][case - 1]),
+                   ("right", "exact", refs["right"][case - 1])]
+        if round(y_ws, 3) in refs["kpec"]:
+            sources.append(("right", "KPEC", refs["kpec"][round(y_ws, 3)]))
+        for side, source, r in sources:
+            print(f"{case:4d} {y_ws:5.1f} {side:>5} {'':>6} {source:>9} "
                   f"{r['approach_mm'] * 1e3:9.2f} {r['fn_N']:7.0f} {r['length_mm']:6.2f} "
                   f"{r['width_mm']:6.2f} {r['pmax_MPa']:6.0f}")
-        for method, model in models.items():
-            sol = static_contact(model, geometry, track, shift=-y_ws * 1e-3, yaw=-yaw,
-                                 vertical_load=1e4)
-            res = sol.result
-            active = np.asarray(res.in_contact)
-            for side_name, side in (("left", 0), ("right", 1)):
-                refs = {s: r for s, _, r in rows}
-                for zone in range(active.shape[1]):
-                    if not active[side, zone]:
-                        continue
-                    d = float(res.penetration[side, zone]) * 1e6
-                    length = float(res.length[side, zone]) * 1e3
-                    width = float(res.width[side, zone]) * 1e3
-                    line = (f"{case:4d} {y_ws:5.1f} {side_name:>5} {geometry.zone_names[zone]:>6} "
-                            f"{method:>9} {d:9.2f} {float(res.normal_force[side, zone]):7.0f} "
-                            f"{length:6.2f} {width:6.2f} "
-                            f"{float(res.max_pressure[side, zone]) / 1e6:6.0f}")
-                    if side_name in refs:
-                        r = refs[side_name]
-                        line += (f" {d / (r['approach_mm'] * 1e3):6.3f} {length / r['length_mm']:6.3f}"
-                                 f" {width / r['width_mm']:6.3f}")
-                    if bool(np.asarray(res.truncated)[side, zone]):
-                        line += " (truncated)"
-                    print(line, flush=True)
-            if not bool(sol.converged):
-                print(f"     {method}: load balance not converged, Fz = {np.asarray(sol.vertical_force)}")
+        for name in MODELS:
+            for c in solve(case, name):
+                r = refs[c["side"]][case - 1]
+                print(f"{case:4d} {y_ws:5.1f} {c['side']:>5} {c['zone']:>6} {name:>9} "
+                      f"{c['delta_um']:9.2f} {c['fn_N']:7.0f} {c['length_mm']:6.2f} "
+                      f"{c['width_mm']:6.2f} {c['pmax_MPa']:6.0f} "
+                      f"{c['delta_um'] / (r['approach_mm'] * 1e3):6.3f} "
+                      f"{c['length_mm'] / r['length_mm']:6.3f} {c['width_mm'] / r['width_mm']:6.3f}"
+                      + (" (truncated)" if c["truncated"] else "")
+                      + ("" if c["converged"] else " (load balance not converged)"), flush=True)
 
 
 if __name__ == "__main__":

@@ -65,6 +65,56 @@ def test_sphere_reproduces_hertz(delta):
     assert float(jnp.sum(p)) * (xs[1] - xs[0]) ** 2 / force == pytest.approx(1.0, rel=1e-2)
 
 
+def _elliptic_gap(ratio, ds=1e-4, delta=3e-5):
+    """g_und = A y^2 on the strips (lateral curvature sum A = ratio x longitudinal 1/(2 R))."""
+    from wheelrail_jax.patch._strips import strip_grid
+
+    y = strip_grid(ds, 0.02)
+    longitudinal = 0.5 / R0
+    lateral = ratio * longitudinal
+    return y, lateral * y**2, lateral, longitudinal, delta
+
+
+@pytest.mark.parametrize("ratio", [0.2, 3.0, 10.0])
+def test_ellipticity_scaling_reproduces_hertz_ellipses(ratio):
+    """On an elliptic gap (A != B) the ellipticity-scaled patch is the Hertz ellipse and the
+    KP force and pressure are Hertz's (< 1 %), while the paper's constant eps = 0.5 gives
+    the width predicted by the KP boundary, 2 b sqrt(0.5 / eps_y) with eps_y = A b^2 / delta
+    (formulas.md §3.4; eps_x + eps_y = 1)."""
+    from wheelrail_jax.patch._hertz import hertz_ellipse_from_penetration
+    from wheelrail_jax.patch._kp import kp_patch
+
+    y, g, lateral, longitudinal, delta = _elliptic_gap(ratio)
+    hertz = hertz_ellipse_from_penetration(lateral, longitudinal, delta, MATERIAL)
+    a, b = float(hertz.a), float(hertz.b)
+    eps_x, eps_y = longitudinal * a**2 / delta, lateral * b**2 / delta
+    assert eps_x + eps_y == pytest.approx(1.0, abs=1e-9)
+
+    def run(scaling):
+        patch = kp_patch(y, g, delta, R0, 0.5, ds=1e-4, scaling=scaling)
+        return patch, kp_normal_force(patch, MATERIAL, dtheta=math.radians(5.0))
+
+    patch, normal = jax.jit(run, static_argnums=0)("ellipticity")
+    assert float(patch.length) / (2 * a) == pytest.approx(1.0, rel=1e-2)
+    assert float(patch.width) / (2 * b) == pytest.approx(1.0, rel=1e-2)
+    assert float(patch.area) / (math.pi * a * b) == pytest.approx(1.0, rel=1e-2)
+    assert float(normal.force) / float(hertz.normal_force) == pytest.approx(1.0, rel=1e-2)
+    assert float(normal.max_pressure) / float(hertz.max_pressure) == pytest.approx(1.0, rel=1e-2)
+    assert float(patch.epsilon[len(y) // 2]) == pytest.approx(eps_x, rel=1e-3)
+
+    patch, _ = jax.jit(run, static_argnums=0)("constant")
+    assert float(patch.width) / (2 * b) == pytest.approx(math.sqrt(0.5 / eps_y), rel=2e-3)
+    assert abs(float(patch.width) / (2 * b) - 1.0) > 0.09  # the KP aspect-ratio error
+
+
+def test_scaling_is_checked():
+    from wheelrail_jax.patch._kp import kp_patch
+
+    y, g, *_ = _elliptic_gap(1.0)
+    with pytest.raises(ValueError, match="scaling"):
+        kp_patch(y, g, 1e-5, R0, ds=1e-4, scaling="kpec")
+
+
 def test_no_contact_gives_zero_without_nan():
     wheel, rail = _sphere_profiles()
 
@@ -107,14 +157,14 @@ def _emulated_contact(wheel, rail, shift, lowering):
     return yw, yr, patch_map, delta, rolling_radius_q(wheel, yw, R0)
 
 
-def _make_kp(ds=1e-4, dtheta=5.0, limiting=True):
+def _make_kp(ds=1e-4, dtheta=5.0, limiting=True, scaling="constant"):
     wheel, rail = _curved_profiles()
 
     def evaluate(shift, lowering, epsilon=0.55):
         yw, yr, m, delta, radius = _emulated_contact(wheel, rail, shift, lowering)
         patch = kp_patch_from_profiles(
             wheel, rail, yw, yr, m, m, delta, radius, epsilon,
-            ds=ds, max_half_width=0.015, limiting=limiting,
+            ds=ds, max_half_width=0.015, limiting=limiting, scaling=scaling,
         )
         normal = kp_normal_force(patch, MATERIAL, dtheta=math.radians(dtheta))
         return normal.force, jnp.sum(patch.inside)
@@ -156,15 +206,21 @@ def continuity_functions():
             "grad_shift": jax.jit(jax.grad(lambda s: ev(s, 6e-5)[0])),
         }
 
-    return {lim: functions(_make_kp(ds=2e-4, dtheta=10.0, limiting=lim)) for lim in (True, False)}
+    kinds = {True: {}, False: {}, "ellipticity": {"scaling": "ellipticity"}}
+    return {
+        kind: functions(_make_kp(ds=2e-4, dtheta=10.0, limiting=kind is not False, **extra))
+        for kind, extra in kinds.items()
+    }
 
 
+@pytest.mark.parametrize("kind", [True, "ellipticity"], ids=["constant", "ellipticity"])
 @pytest.mark.parametrize("variable", ["delta", "shift"])
-def test_force_continuous_across_strip_entry_and_exit(continuity_functions, variable):
+def test_force_continuous_across_strip_entry_and_exit(continuity_functions, variable, kind):
     """Relative jump of N below 1e-6 per 1e-9 m of motion, finite derivative, at strip
-    entries (penetration rising) and at entries and exits on both sides (lateral shift)."""
-    fun = continuity_functions[True][variable]
-    grad = continuity_functions[True]["grad_" + variable]
+    entries (penetration rising) and at entries and exits on both sides (lateral shift),
+    for the paper's constant eps and for the ellipticity scaling."""
+    fun = continuity_functions[kind][variable]
+    grad = continuity_functions[kind]["grad_" + variable]
     lo, hi = (4e-5, 6.5e-5) if variable == "delta" else (1.5e-3, 2.5e-3)
     events = _events(lambda xs: fun(xs)[1], lo, hi)
     assert len(events) >= 2, "the sweep must cross strip boundaries"

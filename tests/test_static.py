@@ -2,9 +2,8 @@
 
 The Manchester-benchmark comparison against CONTACT (penetration within 5 % of the exact
 solution, patch length and width within 15 % for single tread patches) solves the load
-balance with the full pipeline; it compiles for minutes on a loaded 2-core machine and is
-marked slow (`pytest -m slow tests/test_static.py`). `scripts/mbench_static.py` prints every
-shift.
+balance with the full pipeline, 0.1 s per case and model after one compilation per model.
+`scripts/mbench_static.py` prints every shift.
 """
 
 import json
@@ -73,43 +72,105 @@ def test_centred_wheelset_at_prescribed_height_is_symmetric():
 
 @pytest.fixture(scope="module")
 def mbench(shared_dir):
-    from mbench_static import parse_ref_out
+    """`solve(case, model)` (cached) and CONTACT's references, from the benchmark script."""
+    import functools
 
-    ex = shared_dir / "data" / "contact-examples"
-    wheel = wheel_profile(shared_dir / "data" / "profiles" / "MBench_S1002_v3.prw")
-    rail = rail_profile(shared_dir / "data" / "profiles" / "MBench_UIC60_v3.prr")
-    geometry = WheelsetGeometry.build(split_tread_flange(wheel), nominal_radius=0.46)
-    g, nu = 82e9, 0.28
-    return {
-        "exact": parse_ref_out(ex / "mbench_a22_left.ref_out"),
-        "geometry": geometry,
-        "track": tangent_track(rail),
-        "material": Material(2 * g * (1 + nu), nu, g),
-    }
+    from mbench_static import benchmark_case
+
+    solve, refs = benchmark_case(shared_dir)
+    return functools.lru_cache(maxsize=None)(solve), refs
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("method", ["hertz", "nonhertz"])
-@pytest.mark.parametrize("case", [2, 7, 11, 15, 20])
-def test_manchester_benchmark_left_wheel(mbench, method, case):
+def _contact(contacts, side):
+    found = [c for c in contacts if c["side"] == side]
+    assert len(found) == 1, contacts
+    assert found[0]["converged"] and not found[0]["truncated"]
+    return found[0]
+
+
+# CONTACT reports extents in whole 0.2 mm elements; sizes are compared where they span at
+# least 5 elements (below that the element size alone is a 20 % uncertainty).
+MIN_ELEMENTS_MM = 1.0
+
+
+def _check(c, ref, size_rel):
+    assert c["delta_um"] == pytest.approx(ref["approach_mm"] * 1e3, rel=0.05)
+    if size_rel is not None:
+        for key in ("length_mm", "width_mm"):
+            if ref[key] >= MIN_ELEMENTS_MM:
+                assert c[key] == pytest.approx(ref[key], rel=size_rel), key
+
+
+def _left(case, model, marks=()):
+    return pytest.param(case, model, marks=marks, id=f"{model}-{case}")
+
+
+# Single tread patches: the left wheel except case 1 (y_ws = 0), where CONTACT's patch also
+# covers a second undeformed-distance lobe (width 15.8 mm), which the paper's KP criterion
+# g_und < eps delta excludes (the paper's §4.2 leaves such conformal contacts to future work).
+# The paper's constant eps = 0.55 makes narrow tread patches (a/b ~ 2) too wide by
+# sqrt(0.55 / eps_y) (formulas.md §3.4): 17.6 % at case 21; the ellipticity scaling meets
+# the bar at every case.
+WIDE_KP = pytest.mark.xfail(strict=True, reason="constant-eps KP width 1.176 of CONTACT's")
+LEFT_CASES = [_left(case, m) for m in ("hertz", "nh-ellip") for case in range(2, 22)] + [
+    _left(case, "nonhertz", WIDE_KP if case == 21 else ()) for case in range(2, 22)
+]
+# The cases share one compilation per model (about 40 s each); the solves take 0.1 s. One
+# xdist worker runs them all (`--dist loadgroup` in pyproject.toml).
+MBENCH = pytest.mark.xdist_group("mbench")
+
+
+@MBENCH
+@pytest.mark.parametrize("case, model", LEFT_CASES)
+def test_manchester_left_tread(mbench, case, model):
     """Left wheel, 10 kN: penetration within 5 % of CONTACT's exact approach; for the
-    non-Hertzian patch, length and width within 15 % (single tread patches).
+    non-Hertzian patches, length and width within 15 %."""
+    solve, refs = mbench
+    c = _contact(solve(case, model), "left")
+    assert c["zone"] == "tread"
+    _check(c, refs["left"][case - 1], None if model == "hertz" else 0.15)
 
-    Not asserted (see `scripts/mbench_static.py`): case 1 (y_ws = 0), where the undeformed
-    distance has a second lobe 10 um high at y_c = +9 mm that CONTACT's patch includes
-    (width 15.8 mm) and the KP criterion g_und < eps delta does not (11.4 mm); and case 21,
-    where the KP width is 17 % above CONTACT's 3.4 mm (its 0.2 mm elements)."""
-    ref = mbench["exact"][case - 1]
-    model = ContactModel(method=method, material=mbench["material"])
-    sol = static_contact(model, mbench["geometry"], mbench["track"], shift=-ref["y_ws_mm"] * 1e-3,
-                         yaw=-ref["yaw_rad"], vertical_load=1e4)
-    assert bool(sol.converged)
-    r = sol.result
-    assert bool(r.in_contact[0, 0]) and not bool(r.in_contact[0, 1])
-    assert float(r.penetration[0, 0]) * 1e3 == pytest.approx(ref["approach_mm"], rel=0.05)
-    if method == "nonhertz":
-        assert float(r.length[0, 0]) * 1e3 == pytest.approx(ref["length_mm"], rel=0.15)
-        assert float(r.width[0, 0]) * 1e3 == pytest.approx(ref["width_mm"], rel=0.15)
+
+@MBENCH
+@pytest.mark.parametrize("case", [4, 5, 6, 7, 8, 9, 10, 12, 13])
+def test_manchester_right_tread_ellipticity(mbench, case):
+    """Right wheel, single tread patches (y_ws = 1.5-4.5, 5.5, 6 mm): the ellipticity-scaled
+    KP within 5 % / 15 % of CONTACT's exact solution; the paper's KP penetration within 5 %
+    (its width reaches 1.32 of CONTACT's here)."""
+    solve, refs = mbench
+    ref = refs["right"][case - 1]
+    _check(_contact(solve(case, "nh-ellip"), "right"), ref, 0.15)
+    _check(_contact(solve(case, "nonhertz"), "right"), ref, None)
+
+
+@MBENCH
+@pytest.mark.parametrize("case", range(14, 22))
+def test_manchester_right_flange_ellipticity(mbench, case):
+    """Right wheel in flange contact (y_ws >= 6.5 mm): the ellipticity-scaled KP penetration
+    within 5 % and length within 15 % of CONTACT's exact solution (the width, 4 elements,
+    is not compared). The normal force here depends on the tangential model through the
+    vertical balance at a 1.1 rad contact angle, which is not compared."""
+    solve, refs = mbench
+    c = _contact(solve(case, "nh-ellip"), "right")
+    assert c["zone"] == "flange"
+    _check(c, refs["right"][case - 1], 0.15)
+
+
+@MBENCH
+@pytest.mark.parametrize("record", ["left_case01", "left_case07", "left_case15",
+                                    "right_case07", "right_case15"])
+def test_ellipticity_scaling_against_contact_kpec(shared_dir, mbench, record):
+    """The ellipticity-scaled KP against CONTACT's own KPEC (`mbench_s1002_uic60_public.json`,
+    the same idea in CONTACT): penetration within 5 %, extents within 15 % -- at y_ws = 0
+    too, where both include the second lobe."""
+    data = json.loads((shared_dir / "data" / "contact-reference"
+                       / "mbench_s1002_uic60_public.json").read_text())
+    rec = {r["id"]: r for r in data["records"]}[f"mbench_kpec_{record}"]
+    pat = rec["outputs"]["patches"][0]
+    ref = {"approach_mm": pat["penetration_mm"], "length_mm": pat["extent"]["length_x"],
+           "width_mm": pat["extent"]["width_s"]}
+    solve, _ = mbench
+    _check(_contact(solve(rec["inputs"]["case"], "nh-ellip"), record.split("_")[0]), ref, 0.15)
 
 
 @pytest.mark.slow

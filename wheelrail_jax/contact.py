@@ -43,7 +43,7 @@ from .geometry import WheelsetGeometry, WheelsetState, wheelset_rotation
 from .materials import Material
 from .normal._kp import kp_normal_force
 from .patch._hertz import hertz_ellipse_from_penetration
-from .patch._kp import DEFAULT_EPSILON, KPPatch, kp_patch_from_profiles
+from .patch._kp import DEFAULT_EPSILON, SCALINGS, KPPatch, kp_patch_from_profiles
 from .patch._sdec import sdec_parameters
 from .patch._strips import profile_to_patch_map
 from .tangential._polach import polach
@@ -103,6 +103,10 @@ class ContactModel(eqx.Module):
     - `material`: `Material` (E, nu for the normal problem, G, nu for the tangential one).
     - `friction`: mu [-] (array leaf).
     - `epsilon`: KP scaling [-] (default 0.55, array leaf, differentiable).
+    - `kp_scaling`: static, `"constant"` (the paper's eq. 32 with `epsilon`, default) or
+      `"ellipticity"` (strip-wise eps(y) that makes the KP patch and force of an elliptic
+      gap exactly Hertz's, after CONTACT's KPEC; `patch._kp`), an extension that corrects
+      the KP patch's aspect ratio (about 15 % too wide on treads with eps = 0.55).
     - `ds`: strip width Delta s [m] (static, default 0.1 mm); the radial step of the KP
       integral is the same (Delta r = Delta s, as in the paper).
     - `dtheta`: angular step of the KP integral [rad] (static, default 5 deg).
@@ -120,6 +124,7 @@ class ContactModel(eqx.Module):
     material: Material = Material()
     friction: jax.Array = eqx.field(converter=jnp.asarray, default=0.3)
     epsilon: jax.Array = eqx.field(converter=jnp.asarray, default=DEFAULT_EPSILON)
+    kp_scaling: str = eqx.field(static=True, default="constant")
     ds: float = eqx.field(static=True, default=1e-4)
     dtheta: float = eqx.field(static=True, default=math.radians(5.0))
     max_half_width: float = eqx.field(static=True, default=0.02)
@@ -135,6 +140,8 @@ class ContactModel(eqx.Module):
     def __check_init__(self):
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.kp_scaling not in SCALINGS:
+            raise ValueError(f"kp_scaling must be one of {SCALINGS}, got {self.kp_scaling!r}")
         if self.tangential not in TANGENTIAL_MODELS:
             raise ValueError(
                 f"tangential must be one of {TANGENTIAL_MODELS}, got {self.tangential!r}"
@@ -205,7 +212,7 @@ def _nonhertz_zone(model: ContactModel, zone_profile, rail_profile, contacts: Co
     def one(yw, yr, mw, mr, d, radius):
         patch = kp_patch_from_profiles(
             zone_profile, rail_profile, yw, yr, mw, mr, d, radius, model.epsilon,
-            ds=model.ds, max_half_width=model.max_half_width,
+            ds=model.ds, max_half_width=model.max_half_width, scaling=model.kp_scaling,
         )
         normal = kp_normal_force(patch, model.material, dtheta=model.dtheta)
         return patch, normal

@@ -58,6 +58,9 @@ def register(subparsers) -> None:
     p.add_argument("--ds", type=float, default=1e-4, help="strip width Delta s [m]")
     p.add_argument("--dtheta-deg", type=float, default=5.0, help="angular step Delta theta [deg]")
     p.add_argument("--epsilon", type=float, default=0.55, help="KP scaling eps [-]")
+    p.add_argument("--kp-scaling", choices=("constant", "ellipticity"), default="constant",
+                   help="KP patch scaling: the paper's constant eps, or the strip-wise eps(y) "
+                        "that reproduces Hertz ellipses (extension, after CONTACT's KPEC)")
     p.add_argument("--max-half-width", type=float, default=0.02,
                    help="largest patch extent on either side of the contact point [m]")
     p.add_argument("--mu", type=float, default=0.3, help="friction coefficient [-]")
@@ -112,7 +115,7 @@ def build_case(args):
     model = ContactModel(
         method=args.method, material=material, friction=args.mu, epsilon=args.epsilon,
         ds=args.ds, dtheta=math.radians(args.dtheta_deg), max_half_width=args.max_half_width,
-        tangential=tangential, kbtnh_table=table,
+        kp_scaling=args.kp_scaling, tangential=tangential, kbtnh_table=table,
     )
     wheel = wheel_profile(args.wheel)
     rail = rail_profile(args.rail, args.rail_cant)
@@ -192,14 +195,16 @@ def plot_patches(path, solution, geometry, method: str) -> None:
             p = res.patch
             y = np.asarray(p.y)[side, zone] * 1e3
             g = np.asarray(p.g_und)[side, zone] * 1e6
-            eps_delta = float(np.asarray(p.epsilon)[side, zone] * np.asarray(p.delta)[side, zone])
+            level = np.asarray(p.epsilon)[side, zone] * np.asarray(p.delta)[side, zone] * 1e6
+            eps_delta = float(level[len(level) // 2]) * 1e-6
             inside = np.asarray(p.inside)[side, zone]
             lo, hi = float(np.asarray(p.y_lower)[side, zone]), float(np.asarray(p.y_upper)[side, zone])
             span = (hi - lo) * 1e3
             sel = (y > lo * 1e3 - 0.3 * span) & (y < hi * 1e3 + 0.3 * span)
             top.plot(y[sel], g[sel], ".-", ms=2, label="g_und")
-            top.axhline(eps_delta * 1e6, color="k", lw=0.8, ls="--", label="eps delta")
-            top.plot([lo * 1e3, hi * 1e3], [eps_delta * 1e6] * 2, "o", mfc="none", color="r",
+            top.plot(y[sel], level[sel], color="k", lw=0.8, ls="--", label="eps delta")
+            edges = np.array([lo, hi]) * 1e3
+            top.plot(edges, np.interp(edges, y, level), "o", mfc="none", color="r",
                      label="limiting points")
             top.set_ylim(-0.05 * eps_delta * 1e6, 2.5 * eps_delta * 1e6)
             top.set_ylabel("undeformed distance [um]")
@@ -246,6 +251,8 @@ def run(args) -> int:
         "method": args.method,
         "tangential": model.tangential,
     }
+    if args.method == "nonhertz":
+        wheelset["kp_scaling"] = model.kp_scaling
     if model.tangential == "kbtnh":
         meta = model.kbtnh_table.info
         wheelset["kbtnh_table"] = {k: meta.get(k) for k in ("grid", "solver", "settings",

@@ -13,6 +13,26 @@ limiting points of Fig. 6, so the interpolated edge meets the y_c axis there. In
 y of sqrt(x_L^2) use the exact integral of the square root of that linear interpolant on
 every interval (`sqrt_linear_integral`), which is continuous and continuously differentiable
 when a strip enters or leaves the patch.
+
+Scaling (`scaling`, static):
+
+- `"constant"`: the paper's eq. 32 with one eps for the whole patch. No single eps
+  reproduces a Hertz ellipse: on an elliptic gap the boundary g = eps delta of the exact
+  solution needs eps_x = B_x a^2 / delta along the rolling direction and eps_y = A b^2 / delta
+  laterally (eps_x + eps_y = 1; 0.5 each only for a circle; formulas.md §3.4), so with
+  eps = 0.55 the width of a patch longer than wide (a/b ~ 2 on a tread) comes out
+  sqrt(0.55 / eps_y) ~ 15 % too large and its length too small.
+- `"ellipticity"`: an extension beyond the paper after CONTACT's KPEC (Vollebregt;
+  formulas.md §5.4): an equivalent Hertz problem is built from the patch of eps0 = 0.5
+  (lateral curvature A = eps0 delta / w^2, w its half-width; longitudinal 1/(2 R_Q)),
+  its semi-axes a, b (eq. 19, prescribed approach delta) give eps_x and eps_y, and every
+  strip gets
+
+      eps(y) = clip(eps_x - (eps_x - eps_y) ((y - y_mid) / b)^2, 0, 1),
+
+  y_mid the centre of the eps0 patch. On an elliptic gap the patch is then exactly the Hertz
+  ellipse and, since the KP pressure on it is Hertz's, the force of eq. 48 is Hertz's too;
+  on a non-elliptic gap it keeps the shape of g_und. `epsilon` is not used.
 """
 
 from __future__ import annotations
@@ -23,6 +43,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..profiles import Profile
+from ._hertz import hertz_coefficients
 from ._strips import (
     DEFAULT_NEWTON_ITERATIONS,
     limiting_strips,
@@ -33,7 +54,9 @@ from ._strips import (
 
 __all__ = [
     "DEFAULT_EPSILON",
+    "SCALINGS",
     "KPPatch",
+    "ellipticity_epsilon",
     "kp_patch",
     "kp_patch_from_profiles",
     "rolling_radius_q",
@@ -42,6 +65,9 @@ __all__ = [
 ]
 
 DEFAULT_EPSILON = 0.55
+SCALINGS = ("constant", "ellipticity")
+# Scaling of the patch that defines the equivalent Hertz problem (exact for a circle).
+_EPSILON_HERTZ = 0.5
 
 
 def rolling_radius_q(wheel: Profile, wheel_y, nominal_radius):
@@ -105,7 +131,9 @@ class KPPatch(eqx.Module):
     - `x_lead_0`: x_L(0) [m], the half-length at Q.
     - `area`: patch area A_cp = 2 int x_L dy [m^2].
     - `length`: overall extent in x_c, 2 max_i x_L(y_i) [m]; `width`: y_upper - y_lower [m].
-    - `delta`: penetration [m]; `rolling_radius`: R_Q [m]; `epsilon` [-].
+    - `delta`: penetration [m]; `rolling_radius`: R_Q [m].
+    - `epsilon`: KP scaling on every strip [-], `(..., n)` (constant, or eps(y) with the
+      ellipticity scaling); the patch is where g_und < epsilon delta.
     - `in_contact`: bool, delta > 0 and a non-empty patch.
     - `truncated`: bool, the patch reaches the end of the strip array (wider than the
       maximum patch width): its extent, force and SDEC are then underestimated.
@@ -144,6 +172,33 @@ class KPPatch(eqx.Module):
         return jnp.where(pos, jnp.sqrt(jnp.where(pos, q, 1.0)), 0.0)
 
 
+def ellipticity_epsilon(y_strips, g_und, delta, rolling_radius, *, ds: float):
+    """The strip-wise scaling eps(y) of the `"ellipticity"` scaling (module docstring).
+
+    **Arguments:** `y_strips` (strip grid [m]), `g_und` [m] on it, `delta` [m], `rolling_radius`
+    R_Q [m], `ds` [m] (static), as for `kp_patch`.
+
+    **Returns:** eps(y) [-], shape `(2n + 1,)`, in [0, 1]; eps0 = 0.5 everywhere without
+    contact. Continuous in every input (the eps0 patch has limiting strips too).
+    """
+    delta = jnp.asarray(delta, dtype=jnp.float64)
+    base = limiting_strips(y_strips, _EPSILON_HERTZ * delta - g_und, ds)
+    half = 0.5 * (base.y_upper - base.y_lower)
+    y_mid = 0.5 * (base.y_upper + base.y_lower)
+    ok = (delta > 0.0) & (half > 0.0)
+    safe_delta = jnp.where(ok, delta, 1.0)
+    safe_half = jnp.where(ok, half, 1.0)
+    lateral = _EPSILON_HERTZ * safe_delta / safe_half**2
+    longitudinal = 0.5 / rolling_radius
+    m, n, r = hertz_coefficients(lateral, jnp.where(ok, longitudinal, 1.0))
+    c0_sq = safe_delta / (r * (lateral + longitudinal))
+    eps_x = longitudinal * m**2 * c0_sq / safe_delta
+    eps_y = lateral * n**2 * c0_sq / safe_delta
+    b = n * jnp.sqrt(c0_sq)
+    eps = jnp.clip(eps_x - (eps_x - eps_y) * ((y_strips - y_mid) / b) ** 2, 0.0, 1.0)
+    return jnp.where(ok, eps, _EPSILON_HERTZ)
+
+
 def kp_patch(
     y_strips,
     g_und,
@@ -154,6 +209,7 @@ def kp_patch(
     ds: float,
     on_profiles=None,
     limiting: bool = True,
+    scaling: str = "constant",
 ) -> KPPatch:
     """KP patch (eq. 32) from the undeformed distance on strips, for one contact.
 
@@ -163,17 +219,25 @@ def kp_patch(
     - `g_und`: undeformed distance [m] on the grid (`undeformed_distance`).
     - `delta`: penetration [m] (eq. 21); `delta <= 0` gives an empty patch.
     - `rolling_radius`: R_Q [m] (eq. 33, `rolling_radius_q`).
-    - `epsilon`: KP scaling [-] (default 0.55).
+    - `epsilon`: KP scaling [-] (default 0.55; not used with `scaling="ellipticity"`).
     - `ds`: strip width [m] (static, keyword).
     - `on_profiles`: optional bool mask from `undeformed_distance`.
     - `limiting`: static; `False` drops the limiting strips (only for demonstrating the
       resulting jumps, see `limiting_strips`).
+    - `scaling`: static, `"constant"` (the paper's eq. 32) or `"ellipticity"` (eps(y) that
+      reproduces Hertz ellipses, module docstring).
 
     **Returns:** `KPPatch`, differentiable in `g_und`, `delta`, `rolling_radius` and
     `epsilon`. Batch with `jax.vmap`.
     """
-    _check_epsilon(epsilon)
-    h = epsilon * delta - g_und
+    if scaling not in SCALINGS:
+        raise ValueError(f"scaling must be one of {SCALINGS}, got {scaling!r}")
+    if scaling == "constant":
+        _check_epsilon(epsilon)
+        eps = jnp.broadcast_to(jnp.asarray(epsilon, dtype=jnp.float64), g_und.shape)
+    else:
+        eps = ellipticity_epsilon(y_strips, g_und, delta, rolling_radius, ds=ds)
+    h = eps * delta - g_und
     ext = limiting_strips(y_strips, h, ds, limiting)
     two_r = 2.0 * rolling_radius
     q = two_r * ext.interpenetration
@@ -205,7 +269,7 @@ def kp_patch(
         width=jnp.where(in_contact, ext.y_upper - ext.y_lower, zero),
         delta=jnp.asarray(delta, dtype=jnp.float64),
         rolling_radius=jnp.asarray(rolling_radius, dtype=jnp.float64),
-        epsilon=jnp.asarray(epsilon, dtype=jnp.float64),
+        epsilon=eps,
         in_contact=in_contact,
         truncated=in_contact & ext.truncated,
         off_profile=in_contact & off,
@@ -228,6 +292,7 @@ def kp_patch_from_profiles(
     max_half_width: float = 0.02,
     iterations: int = DEFAULT_NEWTON_ITERATIONS,
     limiting: bool = True,
+    scaling: str = "constant",
 ) -> KPPatch:
     """Strips (eq. 22-31) and KP patch (eq. 32) in one call, for one contact.
 
@@ -242,7 +307,7 @@ def kp_patch_from_profiles(
     - `max_half_width`: largest patch extent [m] on either side of Q (static, default
       20 mm: the maximum patch width is 40 mm); a patch reaching it is flagged `truncated`.
     - `iterations`: Newton iterations for eq. 25/29 (static).
-    - `limiting`: static, see `kp_patch`.
+    - `limiting`, `scaling`: static, see `kp_patch`.
 
     **Returns:** `KPPatch`.
     """
@@ -253,7 +318,7 @@ def kp_patch_from_profiles(
     )
     return kp_patch(
         y, g_und, delta, rolling_radius, epsilon, ds=ds, on_profiles=on_profiles,
-        limiting=limiting,
+        limiting=limiting, scaling=scaling,
     )
 
 
