@@ -4,7 +4,8 @@
 
 Non-Hertzian path: contact search (eq. 18) + undeformed distance on strips (eq. 22-31) +
 KP patch (eq. 32) + KP normal force (eq. 48-49) + SDEC parameters (eq. 55), for the paper's
-nine (Delta s, Delta theta) combinations (Delta r = Delta s). Hertzian path: the same search
+nine (Delta s, Delta theta) combinations (Delta r = Delta s), and the ellipticity-scaled
+patch (`scaling="ellipticity"`) at Delta s = 0.1 mm, Delta theta = 5 deg. Hertzian path: the same search
 + Hertz ellipse and force (eq. 19-20, 39). Both run in this process on the same batches. The search and the normal
 model are two jitted stages called back to back (one compilation of the search per batch
 size; the per-contact time includes both stages and one extra dispatch).
@@ -40,7 +41,9 @@ from wheelrail_jax.profiles._split import split_tread_flange
 from wheelrail_jax.rigid import rigid_contact
 from wheelrail_jax.track import tangent_track
 
-COMBINATIONS = [(ds, dth) for ds in (1e-4, 2e-4, 3e-4) for dth in (10.0, 5.0, 2.5)]
+COMBINATIONS = [(ds, dth, "constant") for ds in (1e-4, 2e-4, 3e-4) for dth in (10.0, 5.0, 2.5)]
+# the ellipticity-scaled patch (an extension) at the library's default resolution
+COMBINATIONS.append((1e-4, 5.0, "ellipticity"))
 MATERIAL = Material()
 
 
@@ -54,7 +57,7 @@ def hertz_normal(c):
     return e.normal_force, e.a, e.b
 
 
-def nonhertz_normal(geometry, track, c, ds, dtheta):
+def nonhertz_normal(geometry, track, c, ds, dtheta, scaling="constant"):
     delta = jnp.where(c.in_contact, c.penetration, 0.0)
     wmap = profile_to_patch_map(c.frame, c.wheel_axes)
     rmap = profile_to_patch_map(c.frame, c.rail_axes)
@@ -62,7 +65,7 @@ def nonhertz_normal(geometry, track, c, ds, dtheta):
     for k, zone in enumerate(geometry.wheel_zones):
         def one(yw, yr, mw, mr, d, radius, zone=zone):
             patch = kp_patch_from_profiles(zone, track.rail, yw, yr, mw, mr, d, radius,
-                                           ds=ds, max_half_width=0.02)
+                                           ds=ds, max_half_width=0.02, scaling=scaling)
             normal = kp_normal_force(patch, MATERIAL, dtheta=math.radians(dtheta))
             sdec = sdec_parameters(patch)
             return normal.force, sdec.a, sdec.b
@@ -117,14 +120,15 @@ def main(argv=None):
         find = jax.jit(lambda s: search(geometry, track, s))
         hertz = chain(find, jax.jit(hertz_normal))
         compile_time(hertz, state)
-        for ds, dth in COMBINATIONS:
-            kp = jax.jit(lambda c, ds=ds, dth=dth: nonhertz_normal(geometry, track, c, ds, dth))
+        for ds, dth, scaling in COMBINATIONS:
+            kp = jax.jit(lambda c, ds=ds, dth=dth, sc=scaling:
+                         nonhertz_normal(geometry, track, c, ds, dth, sc))
             fun = chain(find, kp)
             compile_s = compile_time(fun, state)
             t_kp, t_hertz = interleaved(fun, hertz, state, repeats=args.repeats)
             print(f"{contacts:8d} {ds * 1e3:6.1f} {dth:7.1f} {t_kp / contacts * 1e6:12.2f} "
-                  f"{t_hertz / contacts * 1e6:9.2f} {t_kp / t_hertz:7.1f} {compile_s:9.2f}",
-                  flush=True)
+                  f"{t_hertz / contacts * 1e6:9.2f} {t_kp / t_hertz:7.1f} {compile_s:9.2f}"
+                  + ("" if scaling == "constant" else f" ({scaling})"), flush=True)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,8 @@ F^(2/3) (nearly linear in the penetration) with `static_contact(height=...)`, wh
 once per model. Hertz: height solved for the load. Non-Hertzian: for each Delta s in
 {0.1, 0.2, 0.3} mm the height is solved with Delta theta = 10 deg; at that height (same penetration) the force is
 recomputed with Delta theta = 5 and 2.5 deg, as in the paper, and the spread of N over
-Delta theta is printed. Printed per load: penetration, normal force, patch length and width,
+Delta theta is printed; the ellipticity-scaled KP (`kp_scaling="ellipticity"`, an extension)
+is added at Delta s = 0.1 mm. Printed per load: penetration, normal force, patch length and width,
 SDEC a, b, psi, maximum pressure (right wheel tread; the centred wheelset is symmetric).
 Parameters of the paper's Tab. 4: r0 = 0.430 m, H = 1.5 m, E = 208 GPa, nu = 0.3,
 G = 80 GPa, eps = 0.55.
@@ -83,6 +84,10 @@ def main(argv=None):
             spread = (max(forces) - min(forces)) / forces[0]
             print(f"{'':>22} spread of N over dtheta 10/5/2.5 deg: {spread * 100:.3f} % "
                   f"({max(forces) - min(forces):.1f} N)", flush=True)
+        model = ContactModel(method="nonhertz", kp_scaling="ellipticity", ds=1e-4,
+                             dtheta=math.radians(10.0))
+        print(row("KP-ellip ds=0.1 dth=10", solve_height(model, geometry, track, load, z_rigid)[1]),
+              flush=True)
 
 
 if __name__ == "__main__":

@@ -34,9 +34,9 @@ import pathlib
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 import optimistix as optx
 
+from ._checks import check_range
 from .creepage import creepages
 from .detection import ContactPoints, find_contacts
 from .geometry import WheelsetGeometry, WheelsetState, wheelset_rotation
@@ -154,13 +154,8 @@ class ContactModel(eqx.Module):
             raise ValueError(
                 f"max_half_width must lie in (10 ds, 0.05 m], got {self.max_half_width}"
             )
-        if not isinstance(self.epsilon, jax.core.Tracer):
-            eps = np.asarray(self.epsilon)
-            if not np.all((eps > 0) & (eps <= 1)):
-                raise ValueError(f"epsilon must lie in (0, 1], got {eps}")
-        if not isinstance(self.friction, jax.core.Tracer):
-            if not np.all(np.asarray(self.friction) >= 0):
-                raise ValueError("friction coefficient must be >= 0")
+        check_range("epsilon", self.epsilon, 0.0, 1.0, low_open=True)
+        check_range("friction coefficient", self.friction, 0.0)
 
 
 class ContactResult(eqx.Module):

@@ -7,6 +7,8 @@ import sys
 
 import numpy as np
 
+from ._options import add_wheelset_options, build_wheelset
+
 # A zone counts as touching at zero load when its penetration exceeds -1 um.
 _TOUCH_TOLERANCE = 1e-6
 
@@ -28,20 +30,11 @@ def register(subparsers) -> None:
         description=HELP,
         formatter_class=__import__("argparse").RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--wheel", default="s1002", help="wheel profile name or file (default s1002)")
-    parser.add_argument("--rail", default="uic60", help="rail profile name or file (default uic60)")
-    parser.add_argument("--rail-cant", type=float, default=None,
-                        help="rail inclination [-], e.g. 0.025 for 1:40 (default: the profile's own)")
+    add_wheelset_options(parser)
     parser.add_argument("--shift-min", type=float, default=-0.010, help="smallest shift [m]")
     parser.add_argument("--shift-max", type=float, default=0.010, help="largest shift [m]")
     parser.add_argument("--shift-step", type=float, default=0.0005, help="shift step [m]")
     parser.add_argument("--yaw", type=float, default=0.0, help="wheelset yaw angle [rad]")
-    parser.add_argument("--nominal-radius", type=float, default=0.460, help="wheel radius r0 [m]")
-    parser.add_argument("--profile-distance", type=float, default=1.500,
-                        help="distance H between the wheels' profile origins [m]")
-    parser.add_argument("--gauge", type=float, default=1.435, help="track gauge [m]")
-    parser.add_argument("--gauge-depth", type=float, default=0.014,
-                        help="depth of the gauge measuring point below the rail top [m]")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
     parser.add_argument("--plot", metavar="FILE", default=None, help="draw profiles and contact points to FILE")
     parser.set_defaults(func=run)
@@ -65,20 +58,12 @@ def _shifts(lo: float, hi: float, step: float) -> np.ndarray:
 def compute(args):
     """Build the model from the parsed arguments and solve; returns (geometry, track,
     result)."""
-    from ..geometry import WheelsetGeometry
-    from ..profiles import rail_profile, split_tread_flange, wheel_profile
     from ..rigid import rigid_contact
-    from ..track import tangent_track
 
     shifts = _shifts(args.shift_min, args.shift_max, args.shift_step)
     if not abs(args.yaw) <= 0.05:
         raise ValueError(f"--yaw must be a small angle in radians (|yaw| <= 0.05), got {args.yaw}")
-    wheel = wheel_profile(args.wheel)
-    rail = rail_profile(args.rail, args.rail_cant)
-    geometry = WheelsetGeometry.build(
-        split_tread_flange(wheel), nominal_radius=args.nominal_radius, profile_distance=args.profile_distance
-    )
-    track = tangent_track(rail, gauge=args.gauge, gauge_depth=args.gauge_depth)
+    geometry, track = build_wheelset(args)
     return geometry, track, rigid_contact(geometry, track, shifts, args.yaw)
 
 

@@ -22,6 +22,8 @@ import math
 
 import numpy as np
 
+from ._options import add_wheelset_options, build_wheelset
+
 SIDES = ("left", "right")
 
 
@@ -32,16 +34,7 @@ def register(subparsers) -> None:
         description=__doc__.split("\n\n")[2],
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("--wheel", default="s1002", help="wheel profile name or file")
-    p.add_argument("--rail", default="uic60", help="rail profile name or file")
-    p.add_argument("--rail-cant", type=float, default=None,
-                   help="rail inclination [-] (default: the rail's own, 1/40 UIC60, 1/20 UIC50; "
-                        "a file is taken as it is)")
-    p.add_argument("--nominal-radius", type=float, default=0.46, help="r0 [m]")
-    p.add_argument("--profile-distance", type=float, default=1.5,
-                   help="distance H between the wheel profile origins [m]")
-    p.add_argument("--gauge", type=float, default=1.435, help="track gauge [m]")
-    p.add_argument("--gauge-depth", type=float, default=0.014, help="gauge measuring depth [m]")
+    add_wheelset_options(p)
     p.add_argument("--shift", type=float, default=0.0, help="lateral wheelset shift [m] (+ left)")
     p.add_argument("--yaw", type=float, default=0.0, help="yaw angle [rad]")
     load = p.add_mutually_exclusive_group()
@@ -97,11 +90,7 @@ def _check(args) -> None:
 def build_case(args):
     """Profiles, geometry, track and model from the parsed arguments."""
     from ..contact import ContactModel
-    from ..geometry import WheelsetGeometry
     from ..materials import Material
-    from ..profiles._library import rail_profile, wheel_profile
-    from ..profiles._split import split_tread_flange
-    from ..track import tangent_track
 
     material = Material(args.young_modulus, args.poisson_ratio, args.shear_modulus)
     tangential = args.tangential or ("kbtnh" if args.method == "nonhertz" else "polach")
@@ -117,13 +106,7 @@ def build_case(args):
         ds=args.ds, dtheta=math.radians(args.dtheta_deg), max_half_width=args.max_half_width,
         kp_scaling=args.kp_scaling, tangential=tangential, kbtnh_table=table,
     )
-    wheel = wheel_profile(args.wheel)
-    rail = rail_profile(args.rail, args.rail_cant)
-    geometry = WheelsetGeometry.build(
-        split_tread_flange(wheel), nominal_radius=args.nominal_radius,
-        profile_distance=args.profile_distance,
-    )
-    track = tangent_track(rail, gauge=args.gauge, gauge_depth=args.gauge_depth)
+    geometry, track = build_wheelset(args)
     return geometry, track, model
 
 

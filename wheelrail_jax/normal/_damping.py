@@ -85,7 +85,8 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
+
+from .._checks import check_range
 
 __all__ = [
     "DAMPING_LAWS",
@@ -264,16 +265,8 @@ def calibrated_damping_coefficient(restitution):
 
     **Raises** `ValueError` for a concrete e outside (0, 1].
     """
-    _check_positive_restitution(restitution)
+    check_range("the coefficient of restitution", restitution, 0.0, 1.0, low_open=True)
     return _calibrated_chi(jnp.asarray(restitution, dtype=float))
-
-
-def _check_positive_restitution(restitution):
-    if isinstance(restitution, jax.core.Tracer):
-        return
-    e = np.asarray(restitution, dtype=float)
-    if not np.all((e > 0.0) & (e <= 1.0)):
-        raise ValueError(f"the coefficient of restitution must lie in (0, 1], got {e}")
 
 
 def damping_coefficient(restitution, law="lankarani_nikravesh"):

@@ -12,8 +12,8 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 
+from .._checks import check_range
 from ._damping import (
     DAMPING_LAWS,
     DampingState,
@@ -85,13 +85,7 @@ def lankarani_nikravesh_force(
 
 
 def _check_restitution(restitution, positive=False):
-    if isinstance(restitution, jax.core.Tracer):
-        return
-    e = np.asarray(restitution, dtype=float)
-    low_ok = (e > 0.0) if positive else (e >= 0.0)
-    if not np.all(low_ok & (e <= 1.0)):
-        interval = "(0, 1]" if positive else "[0, 1]"
-        raise ValueError(f"the coefficient of restitution must lie in {interval}, got {e}")
+    check_range("the coefficient of restitution", restitution, 0.0, 1.0, low_open=positive)
 
 
 class LankaraniNikravesh(eqx.Module):

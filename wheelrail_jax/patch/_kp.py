@@ -40,8 +40,8 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 
+from .._checks import check_range
 from ..profiles import Profile
 from ._hertz import hertz_coefficients
 from ._strips import (
@@ -233,7 +233,7 @@ def kp_patch(
     if scaling not in SCALINGS:
         raise ValueError(f"scaling must be one of {SCALINGS}, got {scaling!r}")
     if scaling == "constant":
-        _check_epsilon(epsilon)
+        check_range("KP scaling epsilon", epsilon, 0.0, 1.0, low_open=True)
         eps = jnp.broadcast_to(jnp.asarray(epsilon, dtype=jnp.float64), g_und.shape)
     else:
         eps = ellipticity_epsilon(y_strips, g_und, delta, rolling_radius, ds=ds)
@@ -321,10 +321,3 @@ def kp_patch_from_profiles(
         limiting=limiting, scaling=scaling,
     )
 
-
-def _check_epsilon(epsilon) -> None:
-    if isinstance(epsilon, jax.core.Tracer):
-        return
-    e = np.asarray(epsilon, dtype=np.float64)
-    if not (np.all(np.isfinite(e)) and np.all(e > 0.0) and np.all(e <= 1.0)):
-        raise ValueError(f"KP scaling epsilon must lie in (0, 1], got {epsilon}")

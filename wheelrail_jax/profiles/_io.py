@@ -54,6 +54,16 @@ def _parse_number(text: str, path, line_no: int) -> float:
     return value
 
 
+def _point(fields, path, line_no: int) -> tuple[float, float, int]:
+    """(y, z, line number) from the first two fields of a data line."""
+    return _parse_number(fields[0], path, line_no), _parse_number(fields[1], path, line_no), line_no
+
+
+def _columns(points):
+    """Arrays y, z, line numbers from the `_point` tuples (empty arrays for none)."""
+    return tuple(np.array(c) for c in zip(*points)) if points else (np.empty(0),) * 3
+
+
 def _check_points(y, z, lines, path, kind, name) -> Profile:
     """Validate with line numbers, then build the Profile."""
     y, z, lines = np.asarray(y, float), np.asarray(z, float), np.asarray(lines)
@@ -108,8 +118,7 @@ def _read_simpack(path, kind):
                 raise ProfileError(
                     f"{path}:{line_no}: expected 2 or 3 columns (y z [weight]), got {len(fields)}"
                 )
-            points.append((_parse_number(fields[0], path, line_no),
-                           _parse_number(fields[1], path, line_no), line_no))
+            points.append(_point(fields, path, line_no))
         elif section in ("header", "spline") and "=" in line:
             k, v = line.split("=", 1)
             options[f"{section}:{k.strip().lower()}"] = (v.strip(), line_no)
@@ -137,7 +146,7 @@ def _read_simpack(path, kind):
     angle_factor = option("units.ang.f", 1.0)
     if length_factor <= 0 or angle_factor <= 0:
         raise ProfileError(f"{path}: units.len.f and units.ang.f must be positive")
-    y, z, lines = (np.array(c) for c in zip(*points)) if points else (np.empty(0),) * 3
+    y, z, lines = _columns(points)
     y = y + option("shift.y", 0.0)
     z = z + option("shift.z", 0.0)
     angle = option("rotate", 0.0) / angle_factor
@@ -176,8 +185,7 @@ def _read_miniprof(path):
         fields = [f for f in _SEPARATORS.split(line) if f]
         if len(fields) != 2:
             raise ProfileError(f"{path}:{line_no}: expected 'X,Y', got {line!r}")
-        points.append((_parse_number(fields[0], path, line_no),
-                       _parse_number(fields[1], path, line_no), line_no))
+        points.append(_point(fields, path, line_no))
     if not header:
         raise ProfileError(f"{path}: no MiniProf 'key=value' header")
     if not points:
@@ -192,7 +200,7 @@ def _read_miniprof(path):
         raise ProfileError(
             f"{path}:{count[1]}: header announces {count[0]} points, the file holds {len(points)}"
         )
-    y, z, lines = (np.array(c) for c in zip(*points))
+    y, z, lines = _columns(points)
     return y * 1e-3, z * 1e-3, lines
 
 
@@ -214,11 +222,10 @@ def _read_table(path, units):
                 continue  # a header line such as "y_mm,z_mm"
         if len(fields) != 2:
             raise ProfileError(f"{path}:{line_no}: expected 2 columns (y, z), got {len(fields)}")
-        points.append((_parse_number(fields[0], path, line_no),
-                       _parse_number(fields[1], path, line_no), line_no))
+        points.append(_point(fields, path, line_no))
     if not points:
         raise ProfileError(f"{path}: no data")
-    y, z, lines = (np.array(c) for c in zip(*points))
+    y, z, lines = _columns(points)
     return y * _UNITS[units], z * _UNITS[units], lines
 
 

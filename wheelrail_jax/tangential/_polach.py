@@ -35,7 +35,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._kalker import kalker_coefficients
-from .._checks import is_concrete
+from .._checks import check_range, is_concrete
 
 __all__ = ["Polach", "polach"]
 
@@ -63,16 +63,6 @@ def _spin_shape(eps_m):
     e2 = eps_m * eps_m
     delta = (e2 - 1.0) / (e2 + 1.0)
     return delta**3 / 3.0 - delta**2 / 2.0 + 1.0 / 6.0 - 8.0 / 3.0 * e2 / (1.0 + e2) ** 3
-
-
-def _check(name, value, lower, strict=False):
-    if not is_concrete(value):
-        return
-    v = np.asarray(value, dtype=float)
-    ok = np.isfinite(v) & ((v > lower) if strict else (v >= lower))
-    if not np.all(ok):
-        relation = ">" if strict else ">="
-        raise ValueError(f"{name} must be finite and {relation} {lower}, got {v}")
 
 
 class Polach(eqx.Module):
@@ -134,8 +124,8 @@ class Polach(eqx.Module):
         if self.falling_friction and speed is None:
             raise ValueError("falling friction needs the rolling speed V (argument `speed`)")
         for name, value in (("a", a), ("b", b), ("normal_force", normal_force), ("mu", mu)):
-            _check(name, value, 0.0)
-        _check("shear_modulus", shear_modulus, 0.0, strict=True)
+            check_range(name, value, 0.0)
+        check_range("shear_modulus", shear_modulus, 0.0, low_open=True)
         if is_concrete(poisson_ratio):
             nu = np.asarray(poisson_ratio, dtype=float)
             if not np.all((nu >= 0.0) & (nu <= 0.5)):
