@@ -131,16 +131,35 @@ def test_manchester_left_tread(mbench, case, model):
     _check(c, refs["left"][case - 1], None if model == "hertz" else 0.15)
 
 
+RIGHT_TREAD = [3, 4, 5, 6, 7, 8, 9, 10, 12, 13]
+
+
+def _right(case, model, failing):
+    marks = [pytest.mark.xfail(strict=True, reason=failing[case])] if case in failing else []
+    return pytest.param(case, model, marks=marks, id=f"{model}-{case}")
+
+
+# Measured widths outside 15 % (`scripts/mbench_static.py`): the paper's KP is too wide on
+# the narrow patches, the ellipticity scaling too narrow on the teardrop patch of case 3
+# (y_ws = 1 mm, a long tail towards the gauge side that its eps(y) parabola cuts off).
+RIGHT_FAILING = {
+    "nonhertz": {5: "width 1.16", 6: "width 1.17", 12: "width 1.32", 13: "width 1.21"},
+    "nh-ellip": {3: "width 0.79 (teardrop patch)"},
+}
+
+
 @MBENCH
-@pytest.mark.parametrize("case", [4, 5, 6, 7, 8, 9, 10, 12, 13])
-def test_manchester_right_tread_ellipticity(mbench, case):
-    """Right wheel, single tread patches (y_ws = 1.5-4.5, 5.5, 6 mm): the ellipticity-scaled
-    KP within 5 % / 15 % of CONTACT's exact solution; the paper's KP penetration within 5 %
-    (its width reaches 1.32 of CONTACT's here)."""
+@pytest.mark.parametrize("case, model", [_right(c, m, RIGHT_FAILING.get(m, {}))
+                                         for m in ("hertz", "nonhertz", "nh-ellip")
+                                         for c in RIGHT_TREAD])
+def test_manchester_right_tread(mbench, case, model):
+    """Right wheel, single tread patches (y_ws = 1-4.5, 5.5, 6 mm; `mbench_a22_right.ref_out`,
+    beyond the left-wheel benchmark): penetration within 5 % of CONTACT's exact approach;
+    non-Hertzian length and width within 15 %."""
     solve, refs = mbench
-    ref = refs["right"][case - 1]
-    _check(_contact(solve(case, "nh-ellip"), "right"), ref, 0.15)
-    _check(_contact(solve(case, "nonhertz"), "right"), ref, None)
+    c = _contact(solve(case, model), "right")
+    assert c["zone"] == "tread"
+    _check(c, refs["right"][case - 1], None if model == "hertz" else 0.15)
 
 
 @MBENCH
@@ -158,19 +177,24 @@ def test_manchester_right_flange_ellipticity(mbench, case):
 
 @MBENCH
 @pytest.mark.parametrize("record", ["left_case01", "left_case07", "left_case15",
-                                    "right_case07", "right_case15"])
+                                    "right_case07", "right_case15", "right_y5"])
 def test_ellipticity_scaling_against_contact_kpec(shared_dir, mbench, record):
-    """The ellipticity-scaled KP against CONTACT's own KPEC (`mbench_s1002_uic60_public.json`,
-    the same idea in CONTACT): penetration within 5 %, extents within 15 % -- at y_ws = 0
-    too, where both include the second lobe."""
-    data = json.loads((shared_dir / "data" / "contact-reference"
-                       / "mbench_s1002_uic60_public.json").read_text())
-    rec = {r["id"]: r for r in data["records"]}[f"mbench_kpec_{record}"]
-    pat = rec["outputs"]["patches"][0]
-    ref = {"approach_mm": pat["penetration_mm"], "length_mm": pat["extent"]["length_x"],
-           "width_mm": pat["extent"]["width_s"]}
-    solve, _ = mbench
-    _check(_contact(solve(rec["inputs"]["case"], "nh-ellip"), record.split("_")[0]), ref, 0.15)
+    """The ellipticity-scaled KP against CONTACT's own KPEC (the same idea in CONTACT;
+    `mbench_s1002_uic60_public.json` and, at y_ws = 5 mm, `mbench_a22_kpec.ref_out`):
+    penetration within 5 %, extents within 15 %, at y_ws = 0 too, where both include the
+    second lobe."""
+    solve, refs = mbench
+    if record == "right_y5":
+        case, ref = 11, refs["kpec"][5.0]
+    else:
+        data = json.loads((shared_dir / "data" / "contact-reference"
+                           / "mbench_s1002_uic60_public.json").read_text())
+        rec = {r["id"]: r for r in data["records"]}[f"mbench_kpec_{record}"]
+        pat = rec["outputs"]["patches"][0]
+        case = rec["inputs"]["case"]
+        ref = {"approach_mm": pat["penetration_mm"], "length_mm": pat["extent"]["length_x"],
+               "width_mm": pat["extent"]["width_s"]}
+    _check(_contact(solve(case, "nh-ellip"), record.split("_")[0]), ref, 0.15)
 
 
 @pytest.mark.slow
