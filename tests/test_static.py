@@ -45,10 +45,15 @@ def test_model_rejects_bad_settings():
         (["--height", "460"], "height"),
         (["--vertical-load", "-5"], "load"),
         (["--vertical-load", "1e4", "--shift", "3"], "shift"),
+        (["--vertical-load", "1e4", "--kp-scaling", "kpec"], "--kp-scaling"),
     ],
 )
 def test_cli_bad_input_is_a_clean_error(capsys, extra, message):
-    assert main(["static", *extra]) == 2
+    try:
+        code = main(["static", *extra])
+    except SystemExit as exit_:  # argparse's own errors
+        code = exit_.code
+    assert code == 2
     assert message in capsys.readouterr().err
 
 
@@ -262,14 +267,15 @@ def test_manchester_benchmark_kinematic_creepages(shared_dir, case):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("tangential", [None, "polach"])
-def test_cli_json_names_the_tangential_model(capsys, tangential):
+@pytest.mark.parametrize("tangential, scaling", [(None, "constant"), ("polach", "ellipticity")])
+def test_cli_json_names_the_tangential_model(capsys, tangential, scaling):
     extra = [] if tangential is None else ["--tangential", tangential]
     code = main(["static", "--vertical-load", "10000", "--method", "nonhertz", "--ds", "3e-4",
-                 "--dtheta-deg", "10", "--json", *extra])
+                 "--dtheta-deg", "10", "--kp-scaling", scaling, "--json", *extra])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["wheelset"]["tangential"] == (tangential or "kbtnh")
+    assert out["wheelset"]["kp_scaling"] == scaling
     assert ("kbtnh_table" in out["wheelset"]) == (tangential is None)
     for c in out["contacts"]:
         assert c["kbtnh_clipped"] is False

@@ -205,6 +205,7 @@ def plot_patches(path, solution, geometry, method: str) -> None:
         bottom.set_xlabel("y_c [mm]")
         bottom.set_ylabel("x_c [mm]")
         bottom.set_aspect("equal")
+        bottom.xaxis.set_major_locator(plt.MaxNLocator(3))  # narrow flange patches
         n = float(np.asarray(res.normal_force)[side, zone])
         pm = float(np.asarray(res.max_pressure)[side, zone]) / 1e6
         bottom.set_title(f"N = {n:.0f} N, p_max = {pm:.0f} MPa", fontsize=9)
