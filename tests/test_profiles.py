@@ -356,3 +356,17 @@ def test_numpy_evaluation_matches_jax(split):
         assert y_knots.shape == z_knots.shape
         np.testing.assert_allclose(z_knots, np.asarray(profile.spline(jnp.asarray(y_knots))),
                                    atol=1e-15)
+
+
+def test_fused_value_and_slope_match_the_separate_calls(split):
+    """`z_and_slope` (one interval search, used by the strip solver) equals `z` and `dz`,
+    on the knots, between them and beyond both ends, with the same gradient."""
+    for profile in (s1002(), split.flange, uic60()):
+        y_knots, _ = profile.knots
+        y = jnp.asarray(np.concatenate([
+            np.linspace(profile.y_min - 3e-3, profile.y_max + 3e-3, 2001), y_knots]))
+        z, slope = profile.z_and_slope(y)
+        np.testing.assert_allclose(z, profile.z(y), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(slope, profile.dz(y), rtol=1e-12, atol=1e-14)
+        grad = jax.vmap(jax.grad(lambda v: profile.z_and_slope(v)[0]))(y)
+        np.testing.assert_allclose(grad, slope, rtol=1e-12, atol=1e-14)

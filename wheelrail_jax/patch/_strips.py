@@ -111,25 +111,23 @@ def solve_profile_strips(profile: Profile, y_ref, patch_map, y_strips, iteration
     **Returns:** `(y_profile, g)`: the profile coordinate of each strip point [m] and its
     ordinate g relative to the body's reference point [m], shapes `(n,)`.
     """
-    z_ref = profile.z(y_ref)
+    z_ref, dz_ref = profile.z_and_slope(y_ref)
     m = patch_map
 
-    def lateral(y):
-        return m[0, 0] * (y - y_ref) + m[0, 1] * (profile.z(y) - z_ref)
+    def bounded(slope):
+        return jnp.where(jnp.abs(slope) > 1e-3, slope, jnp.where(slope >= 0, 1e-3, -1e-3))
 
     # Linearised start: the strip coordinate divided by the tangent's projection at the
     # reference point; the projection is ~ +-1 since y_c is the wheel's tangent there.
-    slope0 = m[0, 0] + m[0, 1] * profile.dz(y_ref)
-    slope0 = jnp.where(jnp.abs(slope0) > 1e-3, slope0, jnp.where(slope0 >= 0, 1e-3, -1e-3))
-    y0 = y_ref + y_strips / slope0
+    y0 = y_ref + y_strips / bounded(m[0, 0] + m[0, 1] * dz_ref)
 
     def newton(_, y):
-        slope = m[0, 0] + m[0, 1] * profile.dz(y)
-        slope = jnp.where(jnp.abs(slope) > 1e-3, slope, jnp.where(slope >= 0, 1e-3, -1e-3))
-        return y - (lateral(y) - y_strips) / slope
+        z, dz = profile.z_and_slope(y)
+        lateral = m[0, 0] * (y - y_ref) + m[0, 1] * (z - z_ref)
+        return y - (lateral - y_strips) / bounded(m[0, 0] + m[0, 1] * dz)
 
     y = jax.lax.fori_loop(0, iterations, newton, y0)
-    g = m[1, 0] * (y - y_ref) + m[1, 1] * (profile.z(y) - z_ref)
+    g = m[1, 0] * (y - y_ref) + m[1, 1] * (profile.z_and_slope(y)[0] - z_ref)
     return y, g
 
 
