@@ -101,7 +101,7 @@ def _polar_integrals(patch: KPPatch, dtheta: float, dr: float, max_radius: float
     y = r[None, :] * jnp.cos(theta)[:, None]
     x = r[None, :] * jnp.sin(theta)[:, None]
     u = interpolate_on_strips(patch.x_lead_sq, y, patch.ds) - x**2
-    pieces = sqrt_linear_integral(u[:, :-1], u[:, 1:], dr)
+    pieces = sqrt_linear_integral(u, dr)
     r_mid = 0.5 * (r[:-1] + r[1:])
     denominator = jnp.sum(weights * jnp.sum(pieces, axis=1))
     numerator = jnp.sum(weights * jnp.sum(pieces * r_mid, axis=1))

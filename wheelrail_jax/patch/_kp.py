@@ -81,25 +81,24 @@ def rolling_radius_q(wheel: Profile, wheel_y, nominal_radius):
     return (nominal_radius + wheel.z(wheel_y)) * jnp.sqrt(1.0 + wheel.dz(wheel_y) ** 2)
 
 
-def sqrt_linear_integral(a, b, width):
-    """Exact integral of sqrt(max(l(s), 0)) over an interval of length `width` on which l is
-    linear from `a` to `b`: `(2/3) width (P(b) - P(a)) / (b - a)`, P(u) = max(u, 0)^1.5,
-    written without cancellation and with finite gradients everywhere (also a = b, a = b = 0).
+def sqrt_linear_integral(u, width):
+    """Exact integrals of sqrt(max(l, 0)) over the intervals between consecutive nodes of `u`
+    (last axis), l linear on each interval of length `width` from u_k to u_k+1:
+    `(2/3) width (P(u_k+1) - P(u_k)) / (u_k+1 - u_k)`, P(u) = max(u, 0)^1.5, written without
+    cancellation and with finite gradients everywhere (also u_k = u_k+1 and zeros); each
+    node's root is computed once. Returns shape `u.shape[:-1] + (n - 1,)`.
     """
-    pa = a > 0.0
-    pb = b > 0.0
-    sa = jnp.where(pa, jnp.sqrt(jnp.where(pa, a, 1.0)), 0.0)
-    sb = jnp.where(pb, jnp.sqrt(jnp.where(pb, b, 1.0)), 0.0)
+    pos = u > 0.0
+    root = jnp.where(pos, jnp.sqrt(jnp.where(pos, u, 1.0)), 0.0)
+    a, b, sa, sb = u[..., :-1], u[..., 1:], root[..., :-1], root[..., 1:]
+    pa, pb = pos[..., :-1], pos[..., 1:]
     both = pa & pb
+    one = pa ^ pb
     # both > 0: (b^1.5 - a^1.5)/(b - a) = (a + sqrt(ab) + b)/(sqrt(a) + sqrt(b))
     full = (a + sa * sb + b) / jnp.where(both, sa + sb, 1.0)
-    # one end in contact: the root lies inside; P(a)/(a - b) (or P(b)/(b - a))
-    ga = pa & ~pb
-    gb = pb & ~pa
-    part_a = a * sa / jnp.where(ga, a - b, 1.0)
-    part_b = b * sb / jnp.where(gb, b - a, 1.0)
-    value = jnp.where(both, full, jnp.where(ga, part_a, jnp.where(gb, part_b, 0.0)))
-    return (2.0 / 3.0) * width * value
+    # one end in contact: the root lies inside, P(end in contact) / |b - a|
+    part = (a * sa + b * sb) / jnp.where(one, jnp.abs(b - a), 1.0)
+    return (2.0 / 3.0) * width * jnp.where(both, full, jnp.where(one, part, 0.0))
 
 
 def interpolate_on_strips(values, y, ds: float, outside=-1.0):
@@ -251,7 +250,7 @@ def kp_patch(
     # Area: exact integral of the square root of the interpolated x_L^2 on each interval.
     # Outside the patch the continued values are <= 0 and contribute nothing; with the
     # limiting strips switched off the cut-off makes the last interval vanish.
-    area = 2.0 * jnp.sum(sqrt_linear_integral(q[:-1], q[1:], ds))
+    area = 2.0 * jnp.sum(sqrt_linear_integral(q, ds))
     in_contact = (delta > 0.0) & (x_lead_0 > 0.0)
     off = jnp.zeros((), bool) if on_profiles is None else jnp.any(inside & ~on_profiles)
     zero = jnp.zeros_like(x_lead_0)
