@@ -18,7 +18,9 @@ from ._strips import (
 )
 from ._kp import (
     DEFAULT_EPSILON,
+    SCALINGS,
     KPPatch,
+    ellipticity_epsilon,
     kp_patch,
     kp_patch_from_profiles,
     rolling_radius_q,
@@ -42,7 +44,9 @@ __all__ = [
     "strip_grid",
     "undeformed_distance",
     "DEFAULT_EPSILON",
+    "SCALINGS",
     "KPPatch",
+    "ellipticity_epsilon",
     "kp_patch",
     "kp_patch_from_profiles",
     "rolling_radius_q",
