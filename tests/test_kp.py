@@ -115,12 +115,14 @@ def test_scaling_is_checked():
         kp_patch(y, g, 1e-5, R0, ds=1e-4, scaling="kpec")
 
 
-def test_no_contact_gives_zero_without_nan():
+@pytest.mark.parametrize("scaling", ["constant", "ellipticity"])
+def test_no_contact_gives_zero_without_nan(scaling):
     wheel, rail = _sphere_profiles()
 
     def force(d):
         patch = kp_patch_from_profiles(
-            wheel, rail, 0.0, 0.0, FLAT, FLAT, d, R0, ds=2e-4, max_half_width=0.01
+            wheel, rail, 0.0, 0.0, FLAT, FLAT, d, R0, ds=2e-4, max_half_width=0.01,
+            scaling=scaling,
         )
         return kp_normal_force(patch, MATERIAL, dtheta=math.radians(10.0)).force
 

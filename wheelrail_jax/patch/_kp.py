@@ -189,11 +189,12 @@ def ellipticity_epsilon(y_strips, g_und, delta, rolling_radius, *, ds: float):
     safe_half = jnp.where(ok, half, 1.0)
     lateral = _EPSILON_HERTZ * safe_delta / safe_half**2
     longitudinal = 0.5 / rolling_radius
-    m, n, r = hertz_coefficients(lateral, jnp.where(ok, longitudinal, 1.0))
-    c0_sq = safe_delta / (r * (lateral + longitudinal))
-    eps_x = longitudinal * m**2 * c0_sq / safe_delta
-    eps_y = lateral * n**2 * c0_sq / safe_delta
-    b = n * jnp.sqrt(c0_sq)
+    m, n, r = hertz_coefficients(lateral, longitudinal)
+    # Hertz at approach delta: a = m c0, b = n c0, delta = r (A + B) c0^2 (eq. 19)
+    approach = r * (lateral + longitudinal)
+    eps_x = longitudinal * m**2 / approach
+    eps_y = lateral * n**2 / approach
+    b = n * jnp.sqrt(safe_delta / approach)
     eps = jnp.clip(eps_x - (eps_x - eps_y) * ((y_strips - y_mid) / b) ** 2, 0.0, 1.0)
     return jnp.where(ok, eps, _EPSILON_HERTZ)
 
