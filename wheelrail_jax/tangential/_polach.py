@@ -24,7 +24,8 @@ creepage (`kalker_linear`); for combined xi and eta Polach's c_jj mixes c11 and 
 Singular points are resolved without NaN: at s = 0 (pure spin or no creepage) c_jj is
 taken as c11 in F_x and c22 in F_y (its limits along each axis, which makes the Jacobian at
 zero creepage Kalker's); F / s_C and the spin term are evaluated in closed forms that are
-finite at s_C = 0; `Q mu = 0` or `a b = 0` (no contact) gives zero forces.
+finite at s_C = 0; `Q mu = 0` or `a b = 0` (no contact) gives zero forces. Creepages beyond 1e30 (any
+finite value, up to 1e308) give the saturated force of that direction.
 """
 
 from __future__ import annotations
@@ -38,6 +39,10 @@ from ._kalker import kalker_coefficients
 from .._checks import check_range, is_concrete
 
 __all__ = ["Polach", "polach"]
+
+
+# Creepage magnitude [-] above which the saturated force is evaluated at this magnitude.
+_CREEP_LIMIT = 1e30
 
 
 def _safe_sqrt(u):
@@ -59,10 +64,13 @@ def _arctan_over(z):
 
 
 def _spin_shape(eps_m):
-    """K_M / |eps_M| as a smooth function of |eps_M| >= 0 (-> -2/3 at 0)."""
-    e2 = eps_m * eps_m
-    delta = (e2 - 1.0) / (e2 + 1.0)
-    return delta**3 / 3.0 - delta**2 / 2.0 + 1.0 / 6.0 - 8.0 / 3.0 * e2 / (1.0 + e2) ** 3
+    """K_M / |eps_M| as a smooth function of |eps_M| >= 0 (-> -2/3 at 0).
+
+    With delta_M = 1 - u, u = 2 / (1 + eps_M^2), the polynomial of K_M is u^2/2 - u^3/3 and
+    the root term 8 eps_M^2 / (3 (1 + eps_M^2)^3), which sum to -2 / (3 (1 + eps_M^2)^2):
+    the closed form has no cancellation at large spin (the polynomial form lost all digits
+    beyond eps_M ~ 1e4)."""
+    return -2.0 / (3.0 * (1.0 + eps_m * eps_m) ** 2)
 
 
 class Polach(eqx.Module):
@@ -141,6 +149,11 @@ def _polach_forces(self, a, b, q, xi, eta, phi, mu0, g, poisson_ratio, speed):
     # Compiled once per shape: outside jit the many small operations dispatch slowly.
     active = (a > 0.0) & (b > 0.0) & (q > 0.0) & (mu0 > 0.0)
     a_s, b_s = jnp.where(active, a, 1.0), jnp.where(active, b, 1.0)
+    # Creepages beyond _CREEP_LIMIT are scaled down along their direction: the force has
+    # saturated to double precision long before, and squares of 1e300 would overflow.
+    size = jnp.maximum(jnp.maximum(jnp.abs(xi), jnp.abs(eta)), jnp.abs(phi) * a_s)
+    scale = jnp.where(size > _CREEP_LIMIT, _CREEP_LIMIT / jnp.where(size > 0.0, size, 1.0), 1.0)
+    xi, eta, phi = xi * scale, eta * scale, phi * scale
     c11, c22, c23, _ = kalker_coefficients(a_s / b_s, poisson_ratio)
 
     s = _safe_sqrt(xi**2 + eta**2)
