@@ -4,88 +4,80 @@ The package follows the pipeline of Magalhães et al. (2020), Fig. 1: profiles -
 geometry/detection -> patch -> normal -> creepage -> tangential -> contact. Numerical
 kernels live in the subpackages; this module re-exports the user API.
 
-float64 is switched on at import: penetrations are micrometres.
+float64 is switched on at import: penetrations are micrometres. The names below load on
+first use, so that importing the package (and `wheelrail --help`) does not import JAX.
+`enable_compilation_cache()` switches on JAX's persistent compilation cache
+(`wheelrail_jax.compilation`).
 """
 
-import jax as _jax
+import os as _os
+import sys as _sys
+from typing import TYPE_CHECKING
 
-_jax.config.update("jax_enable_x64", True)
+# float64 before the first JAX array: set now if JAX is loaded, else through the variable
+# JAX reads when it is imported (importing JAX here would cost seconds for `wheelrail --help`).
+if "jax" in _sys.modules:
+    _sys.modules["jax"].config.update("jax_enable_x64", True)
+else:
+    _os.environ["JAX_ENABLE_X64"] = "1"
 
-from . import rolling, tables  # noqa: E402
-from .contact import (  # noqa: E402
-    ContactModel,
-    ContactResult,
-    StaticSolution,
-    default_kbtnh_table,
-    evaluate_contacts,
-    static_contact,
-)
-from .creepage import creepages  # noqa: E402
-from .detection import ContactPoints, find_contacts, scan_gaps  # noqa: E402
-from .geometry import WheelsetGeometry, WheelsetState, wheelset_rotation  # noqa: E402
-from .materials import Material  # noqa: E402
-from .normal import (  # noqa: E402
-    DampingState,
-    LankaraniNikravesh,
-    calibrated_damping_coefficient,
-    damping_coefficient,
-    damping_factor,
-    hertz_normal_force,
-    kp_damped_normal_force,
-    kp_normal_force,
-    kp_pressure,
-    lankarani_nikravesh_factor,
-    lankarani_nikravesh_force,
-    reference_velocity_rate,
-    update_reference_velocity,
-)
-from .patch import (  # noqa: E402
-    HertzEllipse,
-    KPPatch,
-    SDECParameters,
-    hertz_coefficients,
-    hertz_ellipse,
-    hertz_ellipse_from_penetration,
-    hertz_stiffness,
-    kp_patch,
-    kp_patch_from_profiles,
-    sdec_parameters,
-    undeformed_distance,
-)
-from .profiles import (  # noqa: E402
-    Profile,
-    ProfileError,
-    TreadFlangeSplit,
-    cant_profile,
-    gauge_point,
-    plot_profiles,
-    rail_profile,
-    read_profile,
-    s1002,
-    split_tread_flange,
-    tread_flange_split,
-    uic50,
-    uic60,
-    wheel_profile,
-    write_profile_csv,
-)
-from .rigid import RigidContact, equivalent_conicity, rigid_contact  # noqa: E402
-from .tables import KbtnhTable, generate_table, load_table, save_table  # noqa: E402
-from .tangential import (  # noqa: E402
-    Polach,
-    fastsim_ellipse,
-    fastsim_grid,
-    fastsim_strips,
-    kalker_coefficients,
-    kalker_linear,
-    kbtnh_forces,
-    kbtnh_lookup,
-    polach,
-    sdec_rho,
-    sdec_semi_axes,
-    sdec_shape,
-)
-from .track import RailDatabase, curved_track, tangent_track  # noqa: E402
+# The user API, imported from its module on first use (PEP 562). A new export is a name
+# here and in `__all__`.
+_EXPORTS = {
+    "compilation": ("enable_compilation_cache",),
+    "contact": ("ContactModel", "ContactResult", "StaticSolution", "default_kbtnh_table",
+                "evaluate_contacts", "static_contact"),
+    "creepage": ("creepages",),
+    "detection": ("ContactPoints", "find_contacts", "scan_gaps"),
+    "geometry": ("WheelsetGeometry", "WheelsetState", "wheelset_rotation"),
+    "materials": ("Material",),
+    "normal": ("DampingState", "LankaraniNikravesh", "calibrated_damping_coefficient",
+               "damping_coefficient", "damping_factor", "hertz_normal_force",
+               "kp_damped_normal_force", "kp_normal_force", "kp_pressure",
+               "lankarani_nikravesh_factor", "lankarani_nikravesh_force",
+               "reference_velocity_rate", "update_reference_velocity"),
+    "patch": ("HertzEllipse", "KPPatch", "SDECParameters", "hertz_coefficients",
+              "hertz_ellipse", "hertz_ellipse_from_penetration", "hertz_stiffness", "kp_patch",
+              "kp_patch_from_profiles", "sdec_parameters", "undeformed_distance"),
+    "profiles": ("Profile", "ProfileError", "TreadFlangeSplit", "cant_profile", "gauge_point",
+                 "plot_profiles", "rail_profile", "read_profile", "s1002",
+                 "split_tread_flange", "tread_flange_split", "uic50", "uic60",
+                 "wheel_profile", "write_profile_csv"),
+    "rigid": ("RigidContact", "equivalent_conicity", "rigid_contact"),
+    "tables": ("KbtnhTable", "generate_table", "load_table", "save_table"),
+    "tangential": ("Polach", "fastsim_ellipse", "fastsim_grid", "fastsim_strips",
+                   "kalker_coefficients", "kalker_linear", "kbtnh_forces", "kbtnh_lookup",
+                   "polach", "sdec_rho", "sdec_semi_axes", "sdec_shape"),
+    "track": ("RailDatabase", "curved_track", "tangent_track"),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+_SUBPACKAGES = ("rolling", "tables")
+
+
+def __getattr__(name):
+    import importlib
+
+    if name in _MODULE_OF:
+        value = getattr(importlib.import_module(f".{_MODULE_OF[name]}", __name__), name)
+    elif name in _SUBPACKAGES:
+        value = importlib.import_module(f".{name}", __name__)
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names load lazily
+    from . import rolling, tables  # noqa: F401
+    from .compilation import enable_compilation_cache  # noqa: F401
+    from .contact import (  # noqa: F401
+        ContactModel, ContactResult, StaticSolution, default_kbtnh_table, evaluate_contacts,
+        static_contact,
+    )
 
 __version__ = "0.1.0"
 
@@ -112,8 +104,8 @@ __all__ = [
     "sdec_rho", "sdec_semi_axes", "sdec_shape",
     "KbtnhTable", "generate_table", "load_table", "save_table",
     # pipeline
-    "ContactModel", "ContactResult", "StaticSolution", "default_kbtnh_table", "evaluate_contacts",
-    "static_contact",
+    "enable_compilation_cache", "ContactModel", "ContactResult", "StaticSolution",
+    "default_kbtnh_table", "evaluate_contacts", "static_contact",
     # subpackages
     "rolling", "tables",
     "__version__",

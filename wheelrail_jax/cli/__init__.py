@@ -1,23 +1,34 @@
 """The `wheelrail` command: one subcommand per module in this package.
 
 Each subcommand module defines `register(subparsers)`, which adds its parser and sets
-`func` to a callable taking the parsed arguments and returning an exit code.
+`func` to a callable taking the parsed arguments and returning an exit code. Building the
+parser imports no JAX (`wheelrail --help` stays fast); subcommand modules import the
+library inside their `run`.
+
+Shared behaviour (`main`): every parser takes negative numbers in any notation
+(`_output.FloatFriendlyParser`); every subcommand takes `--no-cache`, and unless it (or
+`WHEELRAIL_NO_COMPILATION_CACHE=1`) is given the JAX persistent compilation cache is
+switched on (`wheelrail_jax.compilation`); `ValueError`/`OSError` give one error line
+and exit status 2; Ctrl-C gives a one-line message and exit status 130 (SIGTERM: 143).
 """
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import sys
 
+from ._output import FloatFriendlyParser, handle_signals
+
 # Subcommand modules, imported lazily so that `wheelrail --help` stays fast.
-_SUBCOMMANDS = ("geometry", "creep", "static", "tables", "demo")
+_SUBCOMMANDS = ("geometry", "creep", "static", "simulate", "tables", "demo")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def build_parser() -> FloatFriendlyParser:
+    parser = FloatFriendlyParser(
         prog="wheelrail",
-        description="Differentiable wheel-rail contact mechanics (SI units throughout).",
+        description="Differentiable wheel-rail contact mechanics (SI units throughout). "
+        "JAX compilations are cached in the user's cache folder (off: --no-cache or "
+        "WHEELRAIL_NO_COMPILATION_CACHE=1).",
     )
     sub = parser.add_subparsers(dest="command", required=True)
     for name in _SUBCOMMANDS:
@@ -28,15 +39,34 @@ def build_parser() -> argparse.ArgumentParser:
                 continue
             raise
         module.register(sub)
+    for command in sub.choices.values():
+        command.add_argument("--no-cache", action="store_true",
+                             help="do not use the persistent JAX compilation cache")
     return parser
+
+
+def _enable_cache(args) -> None:
+    from ..compilation import cache_disabled_by_environment, enable_compilation_cache
+
+    if not getattr(args, "no_cache", False) and not cache_disabled_by_environment():
+        try:
+            enable_compilation_cache()
+        except OSError as err:  # an unwritable cache folder must not stop the command
+            print(f"wheelrail: warning: compilation cache off ({err})", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    name = f"wheelrail {args.command}"
     try:
-        return int(args.func(args) or 0)
+        with handle_signals():
+            _enable_cache(args)
+            return int(args.func(args) or 0)
+    except KeyboardInterrupt as err:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return getattr(err, "exit_status", 130)
     except (ValueError, OSError) as err:
-        print(f"wheelrail {args.command}: error: {err}", file=sys.stderr)
+        print(f"{name}: error: {err}", file=sys.stderr)
         return 2
 
 

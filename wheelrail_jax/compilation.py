@@ -1,0 +1,62 @@
+"""JAX's persistent compilation cache in the user's cache folder.
+
+Compiling the contact pipeline takes most of a short run's wall time. With the persistent
+cache a program compiled once is read back from disk by later processes (tracing still
+runs; only XLA's compilation is skipped).
+
+- The `wheelrail` command switches the cache on by default; `--no-cache` on any
+  subcommand or the environment variable `WHEELRAIL_NO_COMPILATION_CACHE=1` turns it off.
+- Library users and notebooks call `wheelrail_jax.enable_compilation_cache()` once, before
+  their first computation.
+- The folder is `$WHEELRAIL_CACHE_DIR` if set, else `$XDG_CACHE_HOME/wheelrail-jax/jax`,
+  else `~/.cache/wheelrail-jax/jax`. Deleting it is always safe (entries are keyed by the
+  program, the JAX version and the device, and are rebuilt when missing).
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+
+__all__ = ["cache_disabled_by_environment", "default_cache_dir", "enable_compilation_cache"]
+
+_DISABLE_ENV = "WHEELRAIL_NO_COMPILATION_CACHE"
+
+
+def default_cache_dir() -> pathlib.Path:
+    """The cache folder: `$WHEELRAIL_CACHE_DIR`, `$XDG_CACHE_HOME/wheelrail-jax/jax` or
+    `~/.cache/wheelrail-jax/jax`."""
+    explicit = os.environ.get("WHEELRAIL_CACHE_DIR")
+    if explicit:
+        return pathlib.Path(explicit).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return pathlib.Path(base) / "wheelrail-jax" / "jax"
+
+
+def cache_disabled_by_environment() -> bool:
+    """True when `WHEELRAIL_NO_COMPILATION_CACHE` is set to anything but '', '0', 'false'."""
+    return os.environ.get(_DISABLE_ENV, "").strip().lower() not in ("", "0", "false", "no")
+
+
+def enable_compilation_cache(path=None, *, min_compile_time_s: float = 0.1) -> pathlib.Path:
+    """Switch on JAX's persistent compilation cache.
+
+    **Arguments:**
+
+    - `path`: cache folder (default `default_cache_dir()`); created if missing.
+    - `min_compile_time_s`: programs that compile faster than this [s] are not stored
+      (JAX's own default is 1 s; the pipeline has many programs of 0.1-1 s).
+
+    **Returns:** the folder. **Raises** `OSError` when it cannot be created or written.
+    Call it before the first computation: JAX fixes the cache at its first compilation.
+    """
+    import jax
+
+    folder = pathlib.Path(path).expanduser() if path is not None else default_cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OSError(f"compilation cache folder {folder} is not writable")
+    jax.config.update("jax_compilation_cache_dir", str(folder))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", float(min_compile_time_s))
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    return folder
