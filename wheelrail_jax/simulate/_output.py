@@ -28,7 +28,8 @@ import typing
 
 import numpy as np
 
-__all__ = ["NonFiniteResultError", "ResultsWriter", "read_results", "strict_json_document"]
+__all__ = ["NonFiniteResultError", "ResultsWriter", "check_output_dir", "read_results",
+           "strict_json_document"]
 
 RESULTS_FILE = "results.csv"
 SUMMARY_FILE = "summary.json"
