@@ -10,16 +10,12 @@ eta + phi x) and `mz_Nm` is about it. Outputs `fx_N`, `fy_N`, `mz_Nm` on the whe
 
 from __future__ import annotations
 
-import os
-import pathlib
-
 import numpy as np
+
+from ..tables_location import KBTNH_TABLE_ENV, SHIPPED_KBTNH_TABLE, find_kbtnh_table
 
 _SDEC_KEYS = ("a_m", "b_neg_m", "b_pos_m", "normal_force_N", "xi", "eta", "phi_per_m", "mu",
               "shear_modulus_Pa")
-
-DEFAULT_TABLE = pathlib.Path(__file__).resolve().parents[2] / "tables" / "kbtnh_extended_exact.npz"
-_TABLE_ENV = "WHEELRAIL_KBTNH_TABLE"
 
 
 def _material(g, nu):
@@ -56,10 +52,6 @@ def _evaluate_fastsim(columns):
     return {"fx_N": out[:, 0], "fy_N": out[:, 1], "mz_Nm": out[:, 2]}
 
 
-def _table_path():
-    return pathlib.Path(os.environ.get(_TABLE_ENV, DEFAULT_TABLE))
-
-
 def _evaluate_kbtnh(columns):
     import jax
     import jax.numpy as jnp
@@ -68,7 +60,7 @@ def _evaluate_kbtnh(columns):
     from ..tables import load_table
     from ..tangential._kbtnh import kbtnh_forces
 
-    path = _table_path()
+    path = find_kbtnh_table()
     if _COMPILED.get("kbtnh_path") != path:
         table = load_table(path)
 
@@ -121,8 +113,12 @@ MODELS = {
     "kbtnh": {
         "required": _SDEC_KEYS,
         "evaluate": _evaluate_kbtnh,
+        "outputs": ("fx_N", "fy_N", "mz_Nm", "clipped"),
+        "flags": {"clipped": "kbtnh_clipped: an input lay outside the table's domain and was "
+                             "clipped to it"},
         "description": "KBTNH table interpolation (eq. 52-56) on the SDEC patch; table "
-        f"${_TABLE_ENV} or tables/{DEFAULT_TABLE.name}; output clipped = 1 outside its domain",
+        f"${KBTNH_TABLE_ENV} or the shipped {SHIPPED_KBTNH_TABLE}; output clipped = 1 outside "
+        "its domain",
     },
     "exact": {
         "required": _SDEC_KEYS + ("poisson_ratio",),

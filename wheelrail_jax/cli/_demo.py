@@ -394,15 +394,13 @@ def _plot_patches(path, hertz_rows, kp_sols) -> None:
 
 
 def _find_table():
-    """The shipped KBTNH table: $WHEELRAIL_KBTNH_TABLE or tables/*.npz of the source tree."""
-    env = os.environ.get("WHEELRAIL_KBTNH_TABLE")
-    candidates = [pathlib.Path(env)] if env else []
-    folder = pathlib.Path(__file__).resolve().parents[2] / "tables"
-    candidates += [folder / "kbtnh_paper_exact.npz"] + sorted(folder.glob("kbtnh_*.npz"))
-    for path in candidates:
-        if path.is_file():
-            return path
-    return None
+    """The KBTNH table (wheelrail_jax.tables_location.find_kbtnh_table), or None."""
+    from ..tables_location import find_kbtnh_table
+
+    try:
+        return find_kbtnh_table()
+    except FileNotFoundError:
+        return None
 
 
 def creep_section(report, out: pathlib.Path, ctx: dict, quick: bool) -> None:
@@ -445,7 +443,7 @@ def creep_section(report, out: pathlib.Path, ctx: dict, quick: bool) -> None:
         notes.append(f"FASTSIM not available: {type(err).__name__}: {err}")
     table_path = _find_table()
     if table_path is None:
-        notes.append("KBTNH: no table found (tables/kbtnh_*.npz or $WHEELRAIL_KBTNH_TABLE)")
+        notes.append("KBTNH: no table found (shipped table or $WHEELRAIL_KBTNH_TABLE)")
     else:
         try:
             from ..tables import load_table

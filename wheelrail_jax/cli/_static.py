@@ -64,7 +64,7 @@ def register(subparsers) -> None:
                    help="creep force model (default: kbtnh for nonhertz, polach for hertz)")
     p.add_argument("--kbtnh-table", default=None,
                    help="KBTNH table file (default: $WHEELRAIL_KBTNH_TABLE or the shipped "
-                        "tables/kbtnh_extended_exact.npz)")
+                        "kbtnh_extended_exact.npz, tables/ of the repository)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--plot", default=None, metavar="FILE", help="draw the contact patches")
     p.set_defaults(func=run)
