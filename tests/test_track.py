@@ -33,25 +33,58 @@ def test_rail_placement_matches_contact(rail):
     np.testing.assert_allclose(ez, [0, 0, -1], atol=1e-15)
 
 
-def test_linear_interpolation_and_gradient(rail):
-    rng = np.random.default_rng(0)
-    lat = 1e-3 * rng.standard_normal((2, 201))
+def test_hermite_interpolation_of_irregularities(rail):
+    """Nodes are reproduced exactly; between them a smooth irregularity (a 20 m sine) is
+    followed to 2e-7 m and its slope to 0.5 % (nodal slopes by central differences); the
+    interpolant is C1 at nodes."""
+    s_nodes = np.arange(201) * 0.5
+    k = 2 * np.pi / 20.0
+    lat = np.stack([np.zeros(201), 1e-3 * np.sin(k * s_nodes)])
     track = tangent_track(rail, length=100.0, spacing=0.5, s_start=0.0, lateral_irregularity=lat)
-    s = jnp.array([10.0, 10.25, 10.5, 37.1])
+    s = jnp.array([10.0, 10.25, 10.4, 37.1])
     r, *_ = jax.jit(lambda tr, s: tr.rail_frame(s, 1))(track, s)
-    expected = -track.rail_offset + np.interp(np.asarray(s), np.arange(201) * 0.5, lat[1])
-    np.testing.assert_allclose(r[:, 1], expected, atol=1e-15)
-    # Gradient: the slope of the segment.
+    expected = -track.rail_offset + 1e-3 * np.sin(k * np.asarray(s))
+    np.testing.assert_allclose(r[:, 1], expected, atol=2e-7)
+    np.testing.assert_allclose(r[0, 1], -track.rail_offset + lat[1, 20], atol=1e-15)
     g = jax.grad(lambda s: track.rail_frame(s, 1)[0][1])(10.25)
-    np.testing.assert_allclose(g, (lat[1, 21] - lat[1, 20]) / 0.5, rtol=1e-10)
+    np.testing.assert_allclose(g, 1e-3 * k * np.cos(k * 10.25), rtol=5e-3)
+    y = lambda s: track.rail_frame(s, 1)[0][1]
+    left, right = jax.grad(y)(10.5 - 1e-9), jax.grad(y)(10.5 + 1e-9)
+    np.testing.assert_allclose(left, right, rtol=1e-6)
 
 
 def test_vertical_irregularity_moves_rail(rail):
     vert = np.zeros(201)
     vert[100] = 2e-3
     track = tangent_track(rail, length=100.0, spacing=0.5, s_start=0.0, vertical_irregularity=vert)
-    r, *_ = track.rail_frame(jnp.array([50.0, 50.25]), 0)
-    np.testing.assert_allclose(r[:, 2], [2e-3, 1e-3], atol=1e-15)
+    r, *_ = track.rail_frame(jnp.array([50.0, 50.25, 60.0]), 0)
+    np.testing.assert_allclose(r[[0, 2], 2], [2e-3, 0.0], atol=1e-15)
+    assert 0.0 < float(r[1, 2]) < 2e-3
+
+
+def test_arc_between_nodes(rail):
+    """Between grid nodes the rails of a circular arc stay on their circles (chords of a
+    linear interpolation would be 0.1 mm inside on R = 300 m at 0.5 m spacing)."""
+    radius = 300.0
+    curve = curved_track(rail, radius=radius, transition_in=0.0, curve_length=100.0,
+                         tangent_before=5.0, tangent_after=5.0, spacing=0.5)
+
+    def circle(p):  # centre and radius of the circle through three points (x, y)
+        (ax, ay), (bx, by), (cx, cy) = p
+        d = 2 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
+        ux = ((ax**2 + ay**2) * (by - cy) + (bx**2 + by**2) * (cy - ay) + (cx**2 + cy**2) * (ay - by)) / d
+        uy = ((ax**2 + ay**2) * (cx - bx) + (bx**2 + by**2) * (ax - cx) + (cx**2 + cy**2) * (bx - ax)) / d
+        return np.array([ux, uy]), np.hypot(ax - ux, ay - uy)
+
+    for side in (0, 1):
+        for s0 in (20.0, 50.0, 80.5):
+            nodes, *_ = curve.rail_frame(jnp.array([s0 - 0.5, s0, s0 + 0.5]), side)
+            centre, rad = circle(np.asarray(nodes)[:, :2])
+            np.testing.assert_allclose(rad, radius - (1.0 if side == 0 else -1.0) * float(curve.rail_offset), rtol=1e-3)
+            mid, *_ = curve.rail_frame(jnp.array([s0 - 0.25, s0 + 0.25]), side)
+            np.testing.assert_allclose(np.hypot(*(np.asarray(mid)[:, :2] - centre).T), rad, atol=1e-8)
+    origin, rot = curve.reference_frame(50.0)
+    np.testing.assert_allclose(np.asarray(rot.T @ rot), np.eye(3), atol=1e-12)
 
 
 def test_curve_geometry(rail):

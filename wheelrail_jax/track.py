@@ -44,69 +44,144 @@ SIDE_SIGNS = (1.0, -1.0)  # index 0 = left (+y), 1 = right
 
 
 class RailDatabase(eqx.Module):
-    """Rail database of Tab. 1 for both rails on a uniform grid in `s`.
+    """Rail database of Tab. 1 for both rails, on a uniform grid in `s`.
 
     Build with `tangent_track` or `curved_track`, which validate their inputs.
+
+    The database stores the track centreline on the grid (position, heading and its rate,
+    the curvature; superelevation angle and its rate) and the irregularities of each rail.
+    Between grid points every quantity is a cubic Hermite interpolant of the nodal values
+    and slopes, so the centreline, the track frame and the rails are continuously
+    differentiable in `s` (a circular arc of radius 300 m on a 0.5 m grid is reproduced to
+    1e-9 m; linear interpolation of the rails would leave 0.1 mm chords). Beyond the ends
+    the last node is extended linearly.
 
     **Fields:**
 
     - `rail`: the rail cross-section `Profile` (right-side convention, used mirrored on the
       left).
     - `s_start` [m], `spacing` [m]: the grid `s_j = s_start + j * spacing`.
-    - `position` (2, n, 3) [m]: rail profile origins `r` in track coordinates.
-    - `tangent`, `normal`, `binormal` (2, n, 3): the unit vectors `t`, `n`, `b` above.
+    - `centre` (n, 3) [m], `heading` (n,) [rad], `curvature` (n,) [1/m] (heading rate),
+      `bank` (n,) [rad] (superelevation angle, positive raises the left rail),
+      `bank_rate` (n,) [rad/m]: the centreline.
+    - `irregularity`, `irregularity_slope` (2, 2, n) [m, -]: per rail (left, right), the
+      lateral (along the track's left direction) and vertical (along its up direction)
+      rail displacement and its slope in `s`.
+    - `position` (2, n, 3) [m]: rail profile origins `r` at the nodes (for searches).
     - `rail_offset` [m]: lateral distance of the profile origins from the centreline.
 
-    Values between grid points are linear in `s` (direct indexing, no search); beyond the
-    ends the last segment is extended linearly.
+    The track frame `T(s) = R_z(heading) R_x(bank)` (columns: tangent, left in the track
+    plane, up normal to it) is `reference_frame(s)`; the vehicle's bodies are described
+    relative to it (`wheelrail_jax.multibody`).
     """
 
     rail: Profile
     s_start: jax.Array
     spacing: jax.Array
+    centre: jax.Array
+    heading: jax.Array
+    curvature: jax.Array
+    bank: jax.Array
+    bank_rate: jax.Array
+    irregularity: jax.Array
+    irregularity_slope: jax.Array
     position: jax.Array
-    tangent: jax.Array
-    normal: jax.Array
-    binormal: jax.Array
     rail_offset: jax.Array
 
     @property
     def num_nodes(self) -> int:
-        return self.position.shape[1]
+        return self.centre.shape[0]
 
     @property
     def s_end(self):
         return self.s_start + self.spacing * (self.num_nodes - 1)
 
-    def _interp(self, table, s, side):
+    def _hermite(self, values, slopes, s):
+        """Cubic Hermite interpolation on the grid along the last axis of `values`."""
         u = (s - self.s_start) / self.spacing
         j = jnp.clip(jnp.floor(u), 0, self.num_nodes - 2).astype(jnp.int32)
-        w = (u - j)[..., None]
-        rows = table[side]
-        return (1.0 - w) * rows[j] + w * rows[j + 1]
+        t = u - j
+        inside = jnp.clip(t, 0.0, 1.0)
+        beyond = (t - inside) * self.spacing
+        t2, t3 = inside**2, inside**3
+        h = self.spacing
+        v0, v1 = values[..., j], values[..., j + 1]
+        m0, m1 = slopes[..., j], slopes[..., j + 1]
+        value = ((2 * t3 - 3 * t2 + 1) * v0 + (t3 - 2 * t2 + inside) * h * m0
+                 + (3 * t2 - 2 * t3) * v1 + (t3 - t2) * h * m1)
+        slope_end = jnp.where(t > 1.0, m1, m0)
+        return value + beyond * slope_end
+
+    def reference_frame(self, s):
+        """Track frame at centreline arc length `s` (scalar) [m].
+
+        **Returns** `(origin, rotation)`: the centreline point (3,) [m] and
+        `T = R_z(heading) R_x(bank)` (3, 3), whose columns are the tangent, the left
+        direction in the (superelevated) track plane and its upward normal.
+        """
+        s = jnp.asarray(s, dtype=float)
+        heading = self._hermite(self.heading, self.curvature, s)
+        bank = self._hermite(self.bank, self.bank_rate, s)
+        tangents = jnp.stack(
+            [jnp.cos(self.heading), jnp.sin(self.heading), jnp.zeros_like(self.heading)]
+        )
+        origin = self._hermite(self.centre.T, tangents, s)
+        ch, sh, cb, sb = jnp.cos(heading), jnp.sin(heading), jnp.cos(bank), jnp.sin(bank)
+        zero = jnp.zeros_like(ch)
+        rotation = jnp.stack(
+            [
+                jnp.stack([ch, -sh * cb, sh * sb]),
+                jnp.stack([sh, ch * cb, -ch * sb]),
+                jnp.stack([zero, sb, cb]),
+            ]
+        )
+        return origin, rotation
 
     def rail_frame(self, s, side):
-        """Position and frame of one rail at centreline arc length `s` (Tab. 1, linear
-        interpolation).
+        """Position and frame of one rail at centreline arc length `s` (Tab. 1).
 
         **Arguments:**
 
         - `s` [m]: arc length, any shape.
         - `side`: 0 (left) or 1 (right), an int or an integer array broadcastable with `s`.
 
-        **Returns** `(r, t, n, b)`, each of shape `s.shape + (3,)`; the interpolated vectors
-        are renormalised.
+        **Returns** `(r, t, n, b)`, each of shape `s.shape + (3,)`: the rail profile origin,
+        the centreline tangent, the in-plane direction towards the gauge side and the track
+        plane's upward normal.
         """
         s = jnp.asarray(s, dtype=float)
-        r = self._interp(self.position, s, side)
+        side = jnp.broadcast_to(jnp.asarray(side), s.shape)
 
-        def unit(v):
-            return v / jnp.linalg.norm(v, axis=-1, keepdims=True)
+        def one(s1, side1):
+            origin, rot = self.reference_frame(s1)
+            irr = self._hermite(self.irregularity[side1], self.irregularity_slope[side1], s1)
+            sign = jnp.where(side1 == 0, 1.0, -1.0)
+            r = origin + rot[:, 1] * (sign * self.rail_offset + irr[0]) + rot[:, 2] * irr[1]
+            return r, rot[:, 0], -sign * rot[:, 1], rot[:, 2]
 
-        t = unit(self._interp(self.tangent, s, side))
-        n = unit(self._interp(self.normal, s, side))
-        b = unit(self._interp(self.binormal, s, side))
-        return r, t, n, b
+        flat = jax.vmap(one)(s.reshape(-1), side.reshape(-1))
+        return tuple(v.reshape(s.shape + (3,)) for v in flat)
+
+    @property
+    def tangent(self):
+        """Rail tangents at the nodes, (2, n, 3)."""
+        return self._node_frames()[1]
+
+    @property
+    def normal(self):
+        """In-plane directions towards each rail's gauge side at the nodes, (2, n, 3)."""
+        return self._node_frames()[2]
+
+    @property
+    def binormal(self):
+        """Track plane normals at the nodes, (2, n, 3)."""
+        return self._node_frames()[3]
+
+    def _node_frames(self):
+        s = self.s_start + self.spacing * jnp.arange(self.num_nodes)
+        s2 = jnp.stack([s, s])
+        side = jnp.stack([jnp.zeros(self.num_nodes, int), jnp.ones(self.num_nodes, int)])
+        return self.rail_frame(s2, side)
 
     def profile_axes(self, s, side):
         """Directions, in track coordinates, of the rail profile's `y` (field side) and `z`
@@ -114,13 +189,23 @@ class RailDatabase(eqx.Module):
         _, _, n, b = self.rail_frame(s, side)
         return -n, -b
 
-    def nearest_s(self, point, side):
-        """Arc length of the grid node nearest to `point` (3,) on rail `side`, refined by
-        two projections onto the interpolated rail line. Used for initial guesses."""
-        rows = self.position[side]
-        j = jnp.argmin(jnp.sum((rows - point) ** 2, axis=-1))
-        s = self.s_start + self.spacing * j
-        for _ in range(2):
+    def nearest_s(self, point, side, s_hint=None):
+        """Arc length of the rail point nearest to `point` (3,) on rail `side`.
+
+        Without `s_hint` the nearest grid node is found over the whole database (an
+        argmin, for initial guesses); with `s_hint` [m] (an arc length near the point, e.g.
+        the wheelset's own) the search starts there and needs no pass over the database.
+        Both are refined by projections onto the rail line.
+        """
+        if s_hint is None:
+            rows = self.position[side]
+            j = jnp.argmin(jnp.sum((rows - point) ** 2, axis=-1))
+            s = self.s_start + self.spacing * j
+            passes = 2
+        else:
+            s = jnp.asarray(s_hint, dtype=float)
+            passes = 3
+        for _ in range(passes):
             r, t, _, _ = self.rail_frame(s, side)
             s = s + jnp.dot(point - r, t)
         return s
@@ -172,36 +257,41 @@ def _build(
     s: np.ndarray,
     centre: np.ndarray,
     heading: np.ndarray,
+    curvature: np.ndarray,
     bank: np.ndarray,
     rail_offset: float,
     lateral_irregularity,
     vertical_irregularity,
 ) -> RailDatabase:
     n = s.size
-    lat_irr = _irregularity(lateral_irregularity, n, "lateral_irregularity")
-    vert_irr = _irregularity(vertical_irregularity, n, "vertical_irregularity")
-    zeros = np.zeros(n)
-    tangent = np.stack([np.cos(heading), np.sin(heading), zeros], axis=-1)
-    left = np.stack([-np.sin(heading), np.cos(heading), zeros], axis=-1)
-    up = np.broadcast_to(np.array([0.0, 0.0, 1.0]), (n, 3))
-    # Superelevation: rotation about t by `bank` (positive raises the left rail).
-    c, sn = np.cos(bank)[:, None], np.sin(bank)[:, None]
-    left_b = c * left + sn * up
-    up_b = c * up - sn * left
-    positions, normals = [], []
-    for k, sign in enumerate(SIDE_SIGNS):
-        positions.append(
-            centre + (sign * rail_offset + lat_irr[k])[:, None] * left_b + vert_irr[k][:, None] * up_b
-        )
-        normals.append(-sign * left_b)
+    spacing = float(s[1] - s[0])
+    irregularity = np.stack(
+        [
+            _irregularity(lateral_irregularity, n, "lateral_irregularity"),
+            _irregularity(vertical_irregularity, n, "vertical_irregularity"),
+        ],
+        axis=1,
+    )
+    slope = np.gradient(irregularity, spacing, axis=-1)
+    # Rail origins at the nodes (exact: the interpolants pass through the nodes).
+    left = np.stack([-np.sin(heading) * np.cos(bank), np.cos(heading) * np.cos(bank), np.sin(bank)], -1)
+    up = np.stack([np.sin(heading) * np.sin(bank), -np.cos(heading) * np.sin(bank), np.cos(bank)], -1)
+    positions = [
+        centre + (sign * rail_offset + irregularity[k, 0])[:, None] * left + irregularity[k, 1][:, None] * up
+        for k, sign in enumerate(SIDE_SIGNS)
+    ]
     return RailDatabase(
         rail=rail,
         s_start=jnp.asarray(float(s[0])),
-        spacing=jnp.asarray(float(s[1] - s[0])),
+        spacing=jnp.asarray(spacing),
+        centre=jnp.asarray(centre),
+        heading=jnp.asarray(heading),
+        curvature=jnp.asarray(curvature),
+        bank=jnp.asarray(bank),
+        bank_rate=jnp.asarray(np.gradient(bank, spacing)),
+        irregularity=jnp.asarray(irregularity),
+        irregularity_slope=jnp.asarray(slope),
         position=jnp.asarray(np.stack(positions)),
-        tangent=jnp.asarray(np.stack([tangent, tangent])),
-        normal=jnp.asarray(np.stack(normals)),
-        binormal=jnp.asarray(np.stack([up_b, up_b])),
         rail_offset=jnp.asarray(float(rail_offset)),
     )
 
@@ -256,7 +346,8 @@ def tangent_track(
     s = _grid(length, spacing, s_start)
     centre = np.stack([s, np.zeros_like(s), np.zeros_like(s)], axis=-1)
     zeros = np.zeros_like(s)
-    return _build(rail, s, centre, zeros, zeros, offset, lateral_irregularity, vertical_irregularity)
+    return _build(rail, s, centre, zeros, zeros, zeros, offset, lateral_irregularity,
+                  vertical_irregularity)
 
 
 def curved_track(
@@ -349,4 +440,5 @@ def curved_track(
     centre = centre_fine[::sub]
     heading = heading_fine[::sub]
     bank = bank_max * shape(s)
-    return _build(rail, s, centre, heading, bank, offset, lateral_irregularity, vertical_irregularity)
+    return _build(rail, s, centre, heading, curvature_max * shape(s), bank, offset,
+                  lateral_irregularity, vertical_irregularity)
