@@ -31,7 +31,7 @@ from ._output import check_output_dir
 
 __all__ = ["plot_results"]
 
-_KBTNH = (("g", "g [-]"), ("psi", "psi [-]"), ("nu", "nu [-]"), ("alpha", "alpha [-]"),
+_KBTNH = (("g", "g [-]"), ("psi", "psi [-]"), ("nu", "nu [-]"), ("alpha", "alpha [rad]"),
           ("chi", "chi [-]"))
 
 
@@ -86,10 +86,12 @@ def _title(summary, text: str) -> str:
     name = summary.get("name") or _scenario(summary).get("name")
     method = summary.get("method")
     extra = ", ".join(str(x) for x in (name, method) if x)
-    return f"{text} ({extra})" if extra else text
+    return f"{text}\n{extra}" if extra else text
 
 
 def _save(fig, path: pathlib.Path, written: list) -> None:
+    for ax in fig.axes:
+        ax.title.set_fontsize("medium")
     fig.savefig(path, dpi=120)
     written.append(path)
 
