@@ -95,7 +95,9 @@ def test_kind_from_header_and_extension(tmp_path):
     y, z = _circle_points_mm()
     assert read_profile(_write_prw(tmp_path, y, z, name="w.prr", type_=1)).kind == "wheel"
     path = _write_prw(tmp_path, y, z, name="w.prr", type_=1)
-    assert read_profile(path, kind="rail").kind == "rail"
+    with pytest.raises(ProfileError, match="is a wheel profile .header type = 1"):
+        read_profile(path, kind="rail")
+    assert read_profile(path, kind="wheel").kind == "wheel"
 
 
 def _write(tmp_path, name, text):

@@ -7,16 +7,22 @@ rolling direction x, b lateral), `normal_force_N`, `xi`, `eta`, `phi_per_m` (cre
 wheel relative to the rail), `mu`, `shear_modulus_Pa`, `poisson_ratio`; each model lists the
 keys it needs (`wheelrail creep --list-models`). Output per case: `line`, `fx_N`, `fy_N`,
 `mz_Nm` (on the wheel, contact axes, moment about the patch centre) plus model-specific
-fields; `id`, `case` and `name` are copied through. A bad line gives an output record with
-`error` (naming the line and the key) and a message on stderr; the other lines are still
-computed and the exit code is 1.
+fields; `id`, `case` and `name` are copied through. A bad line (a missing, unknown or
+non-numeric key, a value out of range) gives an output record with `error` (naming the
+line and the key) and a message on stderr; so does a result that is not finite. The other
+lines are still computed and the exit code is 1.
+
+Rows are read, evaluated and written in chunks of 4096 (`_output.RowStream`), so memory
+stays bounded for any input size; a file output is written as `<output>.partial` and
+renamed when complete. Ctrl-C (or SIGTERM) stops with exit status 130 (143) and keeps the
+finished rows in `<output>.partial`.
 
 ## Adding models
 
 `MODELS` maps a name to a `CreepModel`: the required input keys, optional keys with
 defaults, and `evaluate(columns) -> outputs`, a vectorised function of 1-D float arrays (one
-entry per case) returning 1-D arrays, at least `fx_N`, `fy_N`, `mz_Nm`. All valid lines are
-evaluated in one call per chunk, padded to a few fixed sizes so that jit compiles rarely.
+entry per case) returning 1-D arrays, at least `fx_N`, `fy_N`, `mz_Nm` (listed in `outputs`, the CSV
+columns). All valid lines are evaluated in one call per chunk, padded to a few fixed sizes so that jit compiles rarely.
 The optional module `wheelrail_jax.cli._creep_rolling` may define its own `MODELS` dict
 (values `CreepModel` or mappings of its fields); it is merged when the command is built.
 Value checks for the common keys are in `KEY_CHECKS`; a model may add its own (`checks`).
@@ -26,16 +32,22 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import difflib
 import importlib
+import itertools
 import json
 import math
+import os
 import pathlib
 import sys
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 
 import numpy as np
 
-__all__ = ["CreepModel", "KEY_CHECKS", "MODELS", "available_models", "evaluate_records"]
+from ._output import RowStream, check_output_path, report_errors
+
+__all__ = ["CreepModel", "KEY_CHECKS", "MODELS", "available_models", "evaluate_chunks",
+           "evaluate_records"]
 
 # Padded batch sizes; larger inputs are split into chunks of the largest size.
 _PAD_SIZES = (16, 256, 4096)
@@ -91,6 +103,8 @@ class CreepModel:
     - `case_check`: check of a whole case `check(values) -> message or None` (relations
       between keys); the message should name the key.
     - `description`: one line for `--list-models`.
+    - `outputs`: the output keys, in the order of the CSV columns.
+    - `flags`: output keys whose nonzero value adds a warning (`key -> message`) to the row.
     """
 
     required: tuple[str, ...]
@@ -101,6 +115,8 @@ class CreepModel:
     )
     case_check: Callable[[dict[str, float]], str | None] | None = None
     description: str = ""
+    outputs: tuple[str, ...] = ("fx_N", "fy_N", "mz_Nm")
+    flags: Mapping[str, str] = dataclasses.field(default_factory=dict)
 
 
 def _evaluate_polach(columns):
@@ -173,6 +189,7 @@ MODELS: dict[str, CreepModel] = {
         optional={"k_a": 1.0, "k_s": 1.0, "friction_ratio": 1.0,
                   "friction_decay_s_per_m": 0.0, "speed_m_per_s": 0.0},
         evaluate=_evaluate_polach,
+        outputs=("fx_N", "fy_N", "mz_Nm", "mu_used", "f_over_mu_n"),
         case_check=lambda v: None if v["k_s"] <= v["k_a"] else (
             f"key 'k_s': must be <= k_a = {v['k_a']}, got {v['k_s']}"
         ),
@@ -184,6 +201,7 @@ MODELS: dict[str, CreepModel] = {
         required=("a_m", "b_m", "xi", "eta", "phi_per_m", "shear_modulus_Pa",
                   "poisson_ratio"),
         evaluate=_evaluate_linear,
+        outputs=("fx_N", "fy_N", "mz_Nm", "c11", "c22", "c23", "c33"),
         description="Kalker's linear theory (no friction limit)",
     ),
 }
@@ -214,9 +232,15 @@ def available_models() -> dict[str, CreepModel]:
 # --------------------------------------------------------------------------- reading
 
 
-def _read_jsonl(path):
+def _open_text(path):
+    if str(path) == "-":
+        return sys.stdin
+    return open(path, encoding="utf-8", errors="replace", newline="")
+
+
+def _read_jsonl(path) -> Iterator[tuple[int, dict | str]]:
     """Yield (line number, dict or error message) for each non-blank line."""
-    stream = sys.stdin if str(path) == "-" else open(path, encoding="utf-8")
+    stream = _open_text(path)
     try:
         for number, text in enumerate(stream, start=1):
             if not text.strip():
@@ -225,6 +249,9 @@ def _read_jsonl(path):
                 record = json.loads(text)
             except json.JSONDecodeError as err:
                 yield number, f"invalid JSON ({err.msg})"
+                continue
+            except (ValueError, RecursionError) as err:  # huge integers, deep nesting
+                yield number, f"invalid JSON ({type(err).__name__}: {str(err)[:80]})"
                 continue
             if not isinstance(record, dict):
                 yield number, "a case must be a JSON object"
@@ -235,13 +262,31 @@ def _read_jsonl(path):
             stream.close()
 
 
-def _read_csv(path):
-    stream = sys.stdin if str(path) == "-" else open(path, encoding="utf-8", newline="")
+def _read_csv(path, allowed=None) -> Iterator[tuple[int, dict | str]]:
+    """Yield (line number, dict of texts or error message) per data row. With `allowed`,
+    a header column outside it raises `ValueError` naming it (before any work)."""
+    stream = _open_text(path)
     try:
         reader = csv.DictReader(stream)
-        if reader.fieldnames is None:
+        try:
+            fields = reader.fieldnames
+        except csv.Error as err:
+            raise ValueError(f"{path}: unreadable CSV header ({err})") from None
+        if fields is None:
             return
-        for row in reader:
+        if allowed is not None:
+            for name in fields:
+                message = _unknown_key_message((name or "").strip(), allowed)
+                if message:
+                    raise ValueError(f"{path}: column {message}")
+        while True:
+            try:
+                row = next(reader)
+            except StopIteration:
+                break
+            except csv.Error as err:
+                yield reader.line_num, f"unreadable CSV row ({err})"
+                continue
             number = reader.line_num
             if None in row:
                 yield number, "more fields than the header"
@@ -262,18 +307,48 @@ def _to_float(value):
     """Float of a JSON number or CSV text; None when it is not a number."""
     if isinstance(value, bool):
         return None
-    if isinstance(value, (int, float)):
-        return float(value)
-    if isinstance(value, str):
+    if isinstance(value, (int, float, str)):
         try:
             return float(value)
-        except ValueError:
+        except (ValueError, OverflowError):
             return None
     return None
 
 
-def _validate(record, model: CreepModel):
+class _Keys(frozenset):
+    """The keys a case may hold: the model's own, `_PASSTHROUGH`, and those of the other
+    models (so that one case file serves several models; they are ignored)."""
+
+    own: tuple[str, ...] = ()
+
+
+def _allowed_keys(model: CreepModel) -> _Keys:
+    own = tuple(model.required) + tuple(k for k in model.optional if k not in model.required)
+    others = set()
+    for other in available_models().values():
+        others.update(other.required, other.optional)
+    keys = _Keys(set(own) | others | set(_PASSTHROUGH))
+    keys.own = own
+    return keys
+
+
+def _unknown_key_message(key, allowed) -> str | None:
+    """None for a known key, else "'key': unknown ..." with the closest known key."""
+    if key in allowed:
+        return None
+    own = getattr(allowed, "own", ()) or tuple(sorted(allowed))
+    close = difflib.get_close_matches(str(key), own, n=1) or difflib.get_close_matches(
+        str(key), sorted(allowed), n=1)
+    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    return f"'{str(key)[:60]}': unknown key{hint}; this model reads {', '.join(own)}"
+
+
+def _validate(record, model: CreepModel, allowed=None):
     """Float values of the model's keys, or an error message naming the key."""
+    allowed = _allowed_keys(model) if allowed is None else allowed
+    if not allowed.issuperset(record):
+        key = next(k for k in record if k not in allowed)
+        return f"key {_unknown_key_message(key, allowed)}"
     values = {}
     keys = list(model.required) + [k for k in model.optional if k not in model.required]
     for key in keys:
@@ -284,7 +359,7 @@ def _validate(record, model: CreepModel):
             continue
         value = _to_float(record[key])
         if value is None:
-            return f"key '{key}': not a number ({record[key]!r})"
+            return f"key '{key}': not a number ({str(record[key])[:60]!r})"
         if not math.isfinite(value):
             return f"key '{key}': must be finite, got {value}"
         for check in (KEY_CHECKS.get(key), model.checks.get(key)):
@@ -306,39 +381,113 @@ def _padded_size(n):
     return _PAD_SIZES[-1]
 
 
-def evaluate_records(records, model: CreepModel):
-    """Validate and evaluate a list of `(line, record)` pairs with one model.
+_MISSING = object()
+_NUMBER_TYPES = (float, int, str)
 
-    **Returns:** a list of output dicts in input order (with `error` for bad lines).
-    """
+
+def _fast_validate(records, model: CreepModel, allowed):
+    """Vectorised checks of a chunk: `(values (n, k) array, ok mask)` for the model's keys in
+    `allowed.own` order; rows not `ok` go through `_validate` for their message."""
+    own = allowed.own
+    defaults = [model.optional.get(k, _MISSING) if k not in model.required else _MISSING
+                for k in own]
+    rows, ok = [], np.zeros(len(records), dtype=bool)
+    for i, (_, record) in enumerate(records):
+        if type(record) is dict and allowed.issuperset(record):
+            values = [record.get(k, d) for k, d in zip(own, defaults)]
+            if all(type(v) in _NUMBER_TYPES for v in values):
+                ok[i] = True
+                rows.append(values)
+                continue
+        rows.append([0.0] * len(own))
+    try:
+        with np.errstate(all="ignore"):
+            matrix = np.array(rows, dtype=float).reshape(len(records), len(own))
+    except (ValueError, OverflowError):  # a text that is not a number: row by row
+        return np.zeros((len(records), len(own))), np.zeros(len(records), dtype=bool)
+    ok &= np.all(np.isfinite(matrix), axis=1)
+    for j, key in enumerate(own):
+        for check in (KEY_CHECKS.get(key), model.checks.get(key)):
+            if check is not None:
+                messages = np.frompyfunc(check, 1, 1)(matrix[:, j])
+                ok &= np.equal(messages, None)
+    if model.case_check is not None:
+        for i in np.flatnonzero(ok):
+            if model.case_check(dict(zip(own, matrix[i].tolist()))):
+                ok[i] = False
+    return matrix, ok
+
+
+def _evaluate_chunk(records, model: CreepModel, allowed) -> list[dict]:
+    """Validate and evaluate up to `_PAD_SIZES[-1]` `(line, record)` pairs in one call."""
+    own = allowed.own
+    matrix, ok = _fast_validate(records, model, allowed)
     results, valid = [], []
-    for line, record in records:
+    for i, (line, record) in enumerate(records):
         out = {"line": line}
         if isinstance(record, dict):
-            out.update({k: record[k] for k in _PASSTHROUGH if k in record})
-            checked = _validate(record, model)
+            for k in _PASSTHROUGH:
+                if k in record:
+                    out[k] = record[k]
+            if ok[i]:
+                valid.append((i, None))
+                results.append(out)
+                continue
+            checked = _validate(record, model, allowed)
         else:
             checked = record
         if isinstance(checked, str):
             out["error"] = f"line {line}: {checked}"
         else:
-            valid.append((len(results), checked))
+            matrix[i] = [checked[k] for k in own]
+            valid.append((i, None))
         results.append(out)
-
-    chunk = _PAD_SIZES[-1]
-    for start in range(0, len(valid), chunk):
-        part = valid[start:start + chunk]
-        size = _padded_size(len(part))
-        keys = part[0][1].keys()
-        columns = {
-            k: np.array([v[k] for _, v in part] + [part[-1][1][k]] * (size - len(part)))
-            for k in keys
-        }
-        outputs = model.evaluate(columns)
-        for row, (index, _) in enumerate(part):
-            for key, array in outputs.items():
-                results[index][key] = float(array[row])
+    if not valid:
+        return results
+    index = np.array([i for i, _ in valid])
+    size = _padded_size(len(valid))
+    picked = matrix[np.concatenate([index, np.full(size - len(valid), index[-1])])]
+    columns = {k: picked[:, j] for j, k in enumerate(own)}
+    outputs = model.evaluate(columns)
+    names = list(outputs)
+    arrays = [np.asarray(outputs[k], dtype=float)[:len(valid)] for k in names]
+    finite = np.all(np.isfinite(np.stack(arrays)), axis=0) if arrays else []
+    lists = [a.tolist() for a in arrays]
+    flagged = [(model.flags[k], np.asarray(outputs[k])[:len(valid)] != 0) for k in names
+               if k in model.flags]
+    for row, i in enumerate(index.tolist()):
+        out = results[i]
+        out.update(zip(names, (values[row] for values in lists)))
+        if not finite[row]:
+            bad = [k for k, a in zip(names, arrays) if not math.isfinite(a[row])]
+            for k in bad:
+                out[k] = None
+            out["error"] = (f"line {out['line']}: the model gave a non-finite result "
+                            f"({', '.join(bad)}); the inputs are outside its valid range")
+        warnings = [message for message, mask in flagged if mask[row]]
+        if warnings:
+            out["warnings"] = warnings
     return results
+
+
+def evaluate_chunks(records: Iterable, model: CreepModel) -> Iterator[list[dict]]:
+    """Validate and evaluate `(line, record)` pairs lazily, one chunk of output dicts (in
+    input order, with `error` for bad lines) per `_PAD_SIZES[-1]` input lines."""
+    allowed = _allowed_keys(model)
+    records = iter(records)
+    while True:
+        chunk = list(itertools.islice(records, _PAD_SIZES[-1]))
+        if not chunk:
+            return
+        yield _evaluate_chunk(chunk, model, allowed)
+
+
+def evaluate_records(records, model: CreepModel) -> list[dict]:
+    """Validate and evaluate a list of `(line, record)` pairs with one model.
+
+    **Returns:** a list of output dicts in input order (with `error` for bad lines).
+    """
+    return [row for chunk in evaluate_chunks(records, model) for row in chunk]
 
 
 # --------------------------------------------------------------------------- writing
@@ -355,26 +504,6 @@ def _format_of(path, override):
     raise ValueError(f"cannot tell the format of {path} from its extension; use --format")
 
 
-def _write(results, path, fmt):
-    stream = sys.stdout if str(path) == "-" else open(path, "w", encoding="utf-8", newline="")
-    try:
-        if fmt == "jsonl":
-            for record in results:
-                stream.write(json.dumps(record) + "\n")
-            return
-        fields = []
-        for record in results:
-            fields.extend(k for k in record if k not in fields and k != "error")
-        fields.append("error")
-        writer = csv.DictWriter(stream, fieldnames=fields, lineterminator="\n")
-        writer.writeheader()
-        for record in results:
-            writer.writerow({k: record.get(k, "") for k in fields})
-    finally:
-        if stream is not sys.stdout:
-            stream.close()
-
-
 # --------------------------------------------------------------------------- command
 
 
@@ -387,12 +516,28 @@ def register(subparsers):
     )
     parser.add_argument("--model", default="polach", choices=sorted(models))
     parser.add_argument("--input", help="cases file (.jsonl or .csv; '-' = stdin)")
-    parser.add_argument("--output", default="-", help="results file ('-' = stdout)")
+    parser.add_argument("--output", default="-",
+                        help="results file ('-' = stdout); written as <output>.partial "
+                        "and renamed when complete")
     parser.add_argument("--format", choices=("jsonl", "csv"),
                         help="format of input and output (default: from the extensions)")
     parser.add_argument("--list-models", action="store_true",
                         help="list the models and their input keys, then exit")
     parser.set_defaults(func=run)
+
+
+def check_paths(input_path, output_path) -> None:
+    """Input exists, output writable and not the input (before any work)."""
+    if str(input_path) != "-":
+        source = pathlib.Path(input_path)
+        if not source.exists():
+            raise OSError(f"input file not found: {input_path}")
+        if not source.is_file():
+            raise OSError(f"input is not a file: {input_path}")
+    target = check_output_path(output_path)
+    if target is not None and str(input_path) != "-" and target.exists() and os.path.samefile(
+            target, input_path):
+        raise ValueError(f"--output {target} is the input file")
 
 
 def run(args) -> int:
@@ -409,12 +554,21 @@ def run(args) -> int:
     model = models[args.model]
     in_format = _format_of(args.input, args.format)
     out_format = _format_of(args.output, args.format)
-    if str(args.input) != "-" and not pathlib.Path(args.input).is_file():
-        raise OSError(f"input file not found: {args.input}")
-    reader = _read_csv if in_format == "csv" else _read_jsonl
-    results = evaluate_records(list(reader(args.input)), model)
-    _write(results, args.output, out_format)
-    errors = [r["error"] for r in results if "error" in r]
-    for message in errors:
-        print(f"wheelrail creep: {message}", file=sys.stderr)
+    check_paths(args.input, args.output)
+    if in_format == "csv":
+        records = _read_csv(args.input, _allowed_keys(model))
+    else:
+        records = _read_jsonl(args.input)
+    chunks = evaluate_chunks(records, model)
+    first = next(chunks, [])
+    errors = []
+    seen = [k for k in _PASSTHROUGH if any(k in r for r in first)]
+    extra = [k for r in first for k in r if k not in model.outputs and k != "line"]
+    fields = ["line", *seen, *model.outputs,
+              *dict.fromkeys(k for k in extra if k not in seen and k != "error")]
+    with RowStream(args.output, out_format, fields=fields, command="creep") as out:
+        for chunk in itertools.chain([first], chunks):
+            out.write(chunk)
+            errors.extend(r["error"] for r in chunk if "error" in r)
+    report_errors("creep", errors)
     return 1 if errors else 0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pathlib
+
 
 def add_wheelset_options(parser) -> None:
     """`--wheel`, `--rail`, `--rail-cant`, `--nominal-radius`, `--profile-distance`,
@@ -19,12 +21,27 @@ def add_wheelset_options(parser) -> None:
                         help="depth of the gauge measuring point below the rail top [m]")
 
 
+def check_profile_source(value, option: str) -> None:
+    """A value that names a file (a path separator or an extension) must exist: report a
+    missing file as missing, not as an unknown profile name."""
+    text = str(value)
+    path = pathlib.Path(text)
+    if path.exists():
+        if not path.is_file():
+            raise ValueError(f"{option} {text}: is not a file")
+        return
+    if "/" in text or "\\" in text or path.suffix:
+        raise ValueError(f"{option}: profile file not found: {text}")
+
+
 def build_wheelset(args):
     """`(geometry, track)`: the split wheel on the parsed dimensions, on tangent track."""
     from ..geometry import WheelsetGeometry
     from ..profiles import rail_profile, split_tread_flange, wheel_profile
     from ..track import tangent_track
 
+    check_profile_source(args.wheel, "--wheel")
+    check_profile_source(args.rail, "--rail")
     geometry = WheelsetGeometry.build(
         split_tread_flange(wheel_profile(args.wheel)), nominal_radius=args.nominal_radius,
         profile_distance=args.profile_distance,

@@ -16,7 +16,9 @@ documented in the sources consulted, and the known files use 0), clipping to
 `mirror.y`/`mirror.z` (sign flips), `inversion` (point order; no effect on the spline).
 Lengths are divided by `units.len.f` (user units per metre, default 1000 = mm), angles
 by `units.ang.f` (default 1 = rad). The result is CONTACT's canonical right-side profile,
-which is the `Profile` convention. `type` in the header (0 rail, 1 wheel) gives the kind.
+which is the `Profile` convention. `type` in the header (0 rail, 1 wheel) gives the kind,
+else the extension (`.prw` wheel, `.prr` rail); MiniProf `.whl` is a wheel, `.ban` a rail.
+A file whose declared kind differs from the requested `kind` raises `ProfileError`.
 
 **MiniProf**: a `key=value` header (e.g. `XYPoints=495`, `ColumnDef=X,Y`), then one `X,Y`
 pair per line in mm. The files carry no processing options; measured profiles usually need
@@ -83,6 +85,14 @@ def _check_points(y, z, lines, path, kind, name) -> Profile:
         raise ProfileError(f"{path}: {error}") from None
 
 
+def _check_kind(path, wanted, declared, where) -> None:
+    """A file that declares itself a wheel (rail) profile cannot be read as a rail (wheel)."""
+    if wanted is not None and wanted != declared:
+        raise ProfileError(
+            f"{path}: the file is a {declared} profile ({where}), not a {wanted} profile"
+        )
+
+
 def _read_lines(path) -> list[str]:
     try:
         return Path(path).read_text(encoding="utf-8", errors="replace").splitlines()
@@ -132,16 +142,18 @@ def _read_simpack(path, kind):
         return default if value is None else _parse_number(value[0].strip("'\""), path, value[1])
 
     file_type = options.get("header:type")
-    if kind is None:
-        if file_type is not None:
-            code = int(_parse_number(file_type[0], path, file_type[1]))
-            if code not in (0, 1):
-                raise ProfileError(
-                    f"{path}:{file_type[1]}: header type must be 0 (rail) or 1 (wheel)"
-                )
-            kind = "wheel" if code == 1 else "rail"
-        else:
-            kind = _SIMPACK_EXTENSIONS[Path(path).suffix.lower()]
+    if file_type is not None:
+        code = _parse_number(file_type[0], path, file_type[1])
+        if code not in (0.0, 1.0):
+            raise ProfileError(
+                f"{path}:{file_type[1]}: header type must be 0 (rail) or 1 (wheel)"
+            )
+        declared = "wheel" if code == 1.0 else "rail"
+        _check_kind(path, kind, declared, f"header type = {int(code)}, line {file_type[1]}")
+    else:
+        declared = _SIMPACK_EXTENSIONS[Path(path).suffix.lower()]
+        _check_kind(path, kind, declared, f"extension {Path(path).suffix}")
+    kind = declared
     length_factor = option("units.len.f", 1000.0)
     angle_factor = option("units.ang.f", 1.0)
     if length_factor <= 0 or angle_factor <= 0:
@@ -245,14 +257,16 @@ def read_profile(
     - `path`: `.prw`/`.prr` (CONTACT/SIMPACK), `.whl`/`.ban` (MiniProf) or any other
       extension for a two-column table.
     - `kind`: `"wheel"` or `"rail"`; by default from the SIMPACK header `type` or the
-      extension (`.prw`/`.whl` wheel, `.prr`/`.ban` rail); required for tables.
+      extension (`.prw`/`.whl` wheel, `.prr`/`.ban` rail); required for tables. Where the
+      file declares its kind, a different `kind` is an error (a wheel file used as a rail).
     - `mirror_y`, `mirror_z`: flip y or z after the file's own processing.
     - `units`: `"mm"` (default) or `"m"`, for tables only.
     - `name`: the profile's name; default the file name without extension.
 
     **Returns** a `Profile` in the `docs/conventions.md` convention.
 
-    **Raises** `ProfileError` for unreadable or malformed files (message with file and line).
+    **Raises** `ProfileError` for missing, unreadable or malformed files (message with file
+    and line) and for a declared kind other than `kind`.
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -261,8 +275,9 @@ def read_profile(
     if suffix in _SIMPACK_EXTENSIONS:
         y, z, lines, kind = _read_simpack(path, kind)
     elif suffix in _MINIPROF_EXTENSIONS:
+        _check_kind(path, kind, _MINIPROF_EXTENSIONS[suffix], f"MiniProf extension {suffix}")
         y, z, lines = _read_miniprof(path)
-        kind = kind or _MINIPROF_EXTENSIONS[suffix]
+        kind = _MINIPROF_EXTENSIONS[suffix]
     else:
         if kind is None:
             raise ProfileError(f"{path}: give kind='wheel' or kind='rail' for a table file")
