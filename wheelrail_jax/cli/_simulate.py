@@ -105,31 +105,34 @@ def _summary_line(name: str, scenario, summary: dict, rows: int, out) -> str:
 
 
 def run(args) -> int:
-    from .. import simulate as sim
+    from ..simulate import (check_output_dir, load_scenario, plot_results, scenario_names,
+                            scenario_template)
 
     if args.list_scenarios:
-        for name in sim.scenario_names():
-            print(f"{name}: {sim.load_scenario(name).description}")
+        for name in scenario_names():
+            print(f"{name}: {load_scenario(name).description}")
         return 0
     if args.print_scenario is not None:
-        sys.stdout.write(sim.scenario_template(args.print_scenario))
+        sys.stdout.write(scenario_template(args.print_scenario))
         return 0
     if args.out is None:
         raise ValueError("--out DIR is required to run a simulation")
-    scenario = _with_overrides(sim.load_scenario(args.scenario or args.config), args)
-    out = sim.check_output_dir(args.out)
+    scenario = _with_overrides(load_scenario(args.scenario or args.config), args)
+    out = check_output_dir(args.out)
     if args.plot:
         try:
             import matplotlib  # noqa: F401  (fail before the run, not after it)
         except ImportError as err:
             raise ValueError(f"--plot needs matplotlib ({err})") from None
 
-    result = sim.simulate(scenario, out_dir=out, progress=True)
+    from ..simulate import simulate  # the integration (imports JAX and diffrax)
+
+    result = simulate(scenario, out_dir=out, progress=True)
     summary = dict(result.summary)
     print(_summary_line(scenario.name, scenario, summary, result.time.size, out))
     for warning in summary.get("warnings") or []:
         print(f"wheelrail simulate: warning: {warning}", file=sys.stderr)
     if args.plot and result.time.size:
-        for path in sim.plot_results(result.columns, summary, out):
+        for path in plot_results(result.columns, summary, out):
             print(f"plot: {path}")
     return _EXIT_STATUS.get(str(summary.get("status", result.status)), 1)
