@@ -2,12 +2,15 @@
 key named, exit status by run status, and a short end-to-end run."""
 
 import json
+import math
 import subprocess
 import sys
 import types
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import wheelrail_jax.simulate as sim
 from wheelrail_jax.cli import main
@@ -173,3 +176,24 @@ def test_end_to_end_short_wheelset_run(tmp_path, capsys):
     assert scenario["total_mass_kg"] == pytest.approx(1109.0)  # ML95 wheelset, Tab. 4
     assert scenario["speed_m_s"] == 10.0 and scenario["gravity_m_s2"] == 9.81
     assert list(out.glob("*.png"))
+
+
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(option=st.sampled_from(["--restitution", "--speed", "--ds", "--rtol", "--atol",
+                               "--max-step", "--output-rate", "--dtheta-deg"]),
+       value=st.floats(allow_nan=True, allow_infinity=True))
+def test_any_number_for_an_option_runs_or_names_the_option(tmp_path, capsys, fake_core,
+                                                           option, value):
+    """Any float a program prints (`-1.9e-10`, `nan`, `-inf`) is read as the option's value
+    and either accepted or refused in one line naming the option; never a traceback."""
+    fake_core.calls.clear()
+    code = main(["simulate", "--scenario", "wheelset_tangent", "--duration", "0.02",
+                 "--method", "nonhertz", option, repr(value), "--out", str(tmp_path / "r")])
+    captured = capsys.readouterr()
+    if code == 0:
+        assert len(fake_core.calls) == 1 and math.isfinite(value)
+    else:
+        assert code == 2 and not fake_core.calls
+        (line,) = captured.err.strip().splitlines()
+        assert line.startswith(f"wheelrail simulate: error: {option} (")

@@ -37,7 +37,6 @@ KP_SCALINGS = ("constant", "ellipticity")
 # Built-in profile names (`profiles.wheel_profile`, `profiles.rail_profile`).
 WHEEL_NAMES = ("s1002",)
 RAIL_NAMES = ("60e1", "uic50", "uic60")
-_PROFILE_KEYS = {"track.rail": RAIL_NAMES, "wheel.profile": WHEEL_NAMES}
 _SCENARIO_DIR = "scenarios"
 
 
