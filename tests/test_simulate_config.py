@@ -249,3 +249,9 @@ def test_any_restitution_is_accepted_in_range_or_refused_by_name(e):
         assert not (math.isfinite(e) and 0 < e <= 1)
     else:
         assert 0 < out.contact.restitution <= 1
+
+
+def test_speed_in_km_per_hour_gets_a_hint():
+    with pytest.raises(ValueError, match=r"speed_m_s: must lie in \[0\.1, 150\] m/s, got 300\.0 "
+                                         r"\(is it in km/h\? 300 km/h = 83\.33 m/s\)"):
+        with_values(load_scenario("bogie_tangent"), {"speed_m_s": 300.0})

@@ -199,6 +199,8 @@ def _unit_hint(key: str, v: float, bounds) -> str:
     if key.endswith("_rad"):
         candidates.append((math.radians(v),
                            f"is it in degrees? {v:g} deg = {math.radians(v):g} rad"))
+    if key.endswith("_m_s"):
+        candidates.append((v / 3.6, f"is it in km/h? {v:g} km/h = {v / 3.6:.4g} m/s"))
     if key == "track.rail_inclination" and v > 1:
         candidates.append((1 / v, f"give the inclination as a ratio: 1:{v:g} is {1 / v:g}"))
     for value, text in candidates:
