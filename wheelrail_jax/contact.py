@@ -26,6 +26,7 @@ differentiable.
 
 from __future__ import annotations
 
+import enum
 import functools
 import math
 import os
@@ -41,26 +42,95 @@ from .creepage import creepages
 from .detection import ContactPoints, find_contacts
 from .geometry import WheelsetGeometry, WheelsetState, wheelset_rotation
 from .materials import Material
-from .normal._kp import kp_normal_force
-from .patch._hertz import hertz_ellipse_from_penetration
-from .patch._kp import DEFAULT_EPSILON, SCALINGS, KPPatch, kp_patch_from_profiles
-from .patch._sdec import sdec_parameters
+from .normal import (
+    DampingState,
+    damping_factor,
+    kp_normal_force,
+    reference_velocity,
+    reference_velocity_rate,
+)
+from .patch import (
+    DEFAULT_EPSILON,
+    KPPatch,
+    hertz_ellipse_from_penetration,
+    kp_patch_from_profiles,
+    sdec_parameters,
+)
 from .patch._strips import profile_to_patch_map
-from .tangential._polach import polach
+from .tangential import Polach, kbtnh_forces
 from .track import RailDatabase
 
 __all__ = [
     "ContactModel",
     "ContactResult",
+    "CreepLaw",
+    "DampingLaw",
+    "KPScaling",
+    "Method",
     "evaluate_contacts",
+    "wheelset_load",
     "static_contact",
     "StaticSolution",
     "default_kbtnh_table",
     "DEFAULT_KBTNH_TABLE",
 ]
 
-METHODS = ("hertz", "nonhertz")
-TANGENTIAL_MODELS = ("polach", "kbtnh")
+
+
+class Method(str, enum.Enum):
+    """Contact method: `HERTZ` (Hertz ellipse, eq. 19-20 and 39-43) or `NONHERTZ` (strips
+    and the Kik-Piotrowski patch and force, eq. 22-33 and 44-50)."""
+
+    HERTZ = "hertz"
+    NONHERTZ = "nonhertz"
+
+
+class CreepLaw(str, enum.Enum):
+    """Tangential model: `POLACH` (eq. 51, options in `ContactModel.polach`) or `KBTNH`
+    (eq. 52-56 with `ContactModel.kbtnh_table`)."""
+
+    POLACH = "polach"
+    KBTNH = "kbtnh"
+
+
+class KPScaling(str, enum.Enum):
+    """KP scaling of the undeformed distance: the paper's `CONSTANT` epsilon (eq. 32) or
+    the strip-wise `ELLIPTICITY` scaling (exact Hertz ellipses; `patch._kp`)."""
+
+    CONSTANT = "constant"
+    ELLIPTICITY = "ellipticity"
+
+
+class DampingLaw(str, enum.Enum):
+    """Hysteresis damping of the normal force (`wheelrail_jax.normal`): the paper's
+    `LANKARANI_NIKRAVESH` (eq. 43, 50), `FLORES` (Flores et al. 2011) or `CALIBRATED`
+    (exact single-impact restitution)."""
+
+    LANKARANI_NIKRAVESH = "lankarani_nikravesh"
+    FLORES = "flores"
+    CALIBRATED = "calibrated"
+
+
+def _enum(kind):
+    def convert(value):
+        try:
+            return kind(value)
+        except ValueError:
+            choices = ", ".join(repr(m.value) for m in kind)
+            raise ValueError(f"{kind.__name__} must be one of {choices}, got {value!r}") from None
+
+    return convert
+
+
+def _optional_enum(kind):
+    convert = _enum(kind)
+    return lambda value: None if value is None else convert(value)
+
+
+# Damping reference-velocity follower (`normal.reference_velocity_rate`): lag while rising
+# and decay out of contact [s].
+DAMPING_RISE_TIME = 1e-5
+DAMPING_RESET_TIME = 1e-3
 # The shipped table (tables/README.md): the paper's grid extended to g = 0.1 ... 10.
 DEFAULT_KBTNH_TABLE = pathlib.Path(__file__).resolve().parents[1] / "tables" / "kbtnh_extended_exact.npz"
 KBTNH_TABLE_ENV = "WHEELRAIL_KBTNH_TABLE"
@@ -97,55 +167,62 @@ def default_kbtnh_table(path=None):
 class ContactModel(eqx.Module):
     """Settings of the contact pipeline.
 
+    Choices are typed (enums; their string values are accepted), physical parameters are
+    array leaves (differentiable).
+
     **Arguments:**
 
-    - `method`: static, `"hertz"` or `"nonhertz"`.
+    - `method`: static `Method`, `"hertz"` or `"nonhertz"`.
     - `material`: `Material` (E, nu for the normal problem, G, nu for the tangential one).
     - `friction`: mu [-] (array leaf).
     - `epsilon`: KP scaling [-] (default 0.55, array leaf, differentiable).
-    - `kp_scaling`: static, `"constant"` (the paper's eq. 32 with `epsilon`, default) or
-      `"ellipticity"` (strip-wise eps(y) that makes the KP patch and force of an elliptic
-      gap exactly Hertz's, after CONTACT's KPEC; `patch._kp`), an extension that corrects
-      the KP patch's aspect ratio (about 15 % too wide on treads with eps = 0.55).
+    - `kp_scaling`: static `KPScaling`, `"constant"` (the paper's eq. 32 with `epsilon`,
+      default) or `"ellipticity"` (strip-wise eps(y) that makes the KP patch and force of
+      an elliptic gap exactly Hertz's, after CONTACT's KPEC; `patch._kp`), an extension
+      that corrects the KP patch's aspect ratio (about 15 % too wide on treads with
+      eps = 0.55).
     - `ds`: strip width Delta s [m] (static, default 0.1 mm); the radial step of the KP
       integral is the same (Delta r = Delta s, as in the paper).
     - `dtheta`: angular step of the KP integral [rad] (static, default 5 deg).
     - `max_half_width`: largest patch extent on either side of the contact point [m]
       (static, default 20 mm); patches reaching it are flagged `truncated`.
-    - `tangential`: static, creep force model, `"kbtnh"` (eq. 52-56; default for
-      `"nonhertz"`) or `"polach"` (eq. 51; default for `"hertz"`, on the Hertz ellipse or
-      the SDEC-equivalent ellipse). `"kbtnh"` with `"hertz"` treats the ellipse as an SDEC
+    - `tangential`: static `CreepLaw`, `"kbtnh"` (eq. 52-56; default for `"nonhertz"`) or
+      `"polach"` (eq. 51; default for `"hertz"`, on the Hertz ellipse or the
+      SDEC-equivalent ellipse). `"kbtnh"` with `"hertz"` treats the ellipse as an SDEC
       with psi = 0.
+    - `polach`: `tangential.Polach` options (1999 with spin by default; the 2005 reduction
+      factors k_A, k_S and falling friction as array leaves).
     - `kbtnh_table`: `tables.KbtnhTable` for `"kbtnh"`; default `default_kbtnh_table()`
       (the shipped table or `$WHEELRAIL_KBTNH_TABLE`), loaded at construction.
+    - `restitution`: coefficient of restitution e [-] of the damped normal force (eq. 43
+      for Hertz, eq. 50 for KP; array leaf, default 1 = elastic). Damping acts when a
+      penetration rate is known, i.e. in `evaluate_contacts` with a `damping` state.
+    - `damping_law`: static `DampingLaw` (default the paper's Lankarani-Nikravesh form).
     """
 
-    method: str = eqx.field(static=True, default="hertz")
+    method: Method = eqx.field(static=True, default=Method.HERTZ, converter=_enum(Method))
     material: Material = Material()
     friction: jax.Array = eqx.field(converter=jnp.asarray, default=0.3)
     epsilon: jax.Array = eqx.field(converter=jnp.asarray, default=DEFAULT_EPSILON)
-    kp_scaling: str = eqx.field(static=True, default="constant")
+    kp_scaling: KPScaling = eqx.field(static=True, default=KPScaling.CONSTANT, converter=_enum(KPScaling))
     ds: float = eqx.field(static=True, default=1e-4)
     dtheta: float = eqx.field(static=True, default=math.radians(5.0))
     max_half_width: float = eqx.field(static=True, default=0.02)
-    tangential: str | None = eqx.field(static=True, default=None)
+    tangential: CreepLaw | None = eqx.field(static=True, default=None, converter=_optional_enum(CreepLaw))
     kbtnh_table: object = None
+    polach: Polach = Polach()
+    restitution: jax.Array = eqx.field(converter=jnp.asarray, default=1.0)
+    damping_law: DampingLaw = eqx.field(
+        static=True, default=DampingLaw.LANKARANI_NIKRAVESH, converter=_enum(DampingLaw)
+    )
 
     def __post_init__(self):
         if self.tangential is None:
-            self.tangential = "kbtnh" if self.method == "nonhertz" else "polach"
-        if self.tangential == "kbtnh" and self.kbtnh_table is None:
+            self.tangential = CreepLaw.KBTNH if self.method == Method.NONHERTZ else CreepLaw.POLACH
+        if self.tangential == CreepLaw.KBTNH and self.kbtnh_table is None:
             self.kbtnh_table = default_kbtnh_table()
 
     def __check_init__(self):
-        if self.method not in METHODS:
-            raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
-        if self.kp_scaling not in SCALINGS:
-            raise ValueError(f"kp_scaling must be one of {SCALINGS}, got {self.kp_scaling!r}")
-        if self.tangential not in TANGENTIAL_MODELS:
-            raise ValueError(
-                f"tangential must be one of {TANGENTIAL_MODELS}, got {self.tangential!r}"
-            )
         if not (0.0 < self.ds <= 2e-3):
             raise ValueError(f"strip width ds must lie in (0, 2 mm] [m], got {self.ds}")
         if not (0.0 < self.dtheta <= math.pi / 2):
@@ -156,6 +233,8 @@ class ContactModel(eqx.Module):
             )
         check_range("epsilon", self.epsilon, 0.0, 1.0, low_open=True)
         check_range("friction coefficient", self.friction, 0.0)
+        check_range("the coefficient of restitution", self.restitution, 0.0, 1.0,
+                    low_open=self.damping_law != DampingLaw.LANKARANI_NIKRAVESH)
 
 
 class ContactResult(eqx.Module):
@@ -170,7 +249,9 @@ class ContactResult(eqx.Module):
     `force` (..., 3) [N] (total contact force on the wheel, track coordinates);
     `truncated` (bool, non-Hertzian patch reached the maximum width); `kbtnh_clipped`
     (bool, a KBTNH input lay outside the table and was clipped; False for Polach);
-    `patch` (`KPPatch` or None).
+    `penetration_rate` [m/s] (d delta / dt, positive approaching; 0 without a damping
+    state); `damping_rate` [m/s^2] (rate of the damping state's reference velocity, for
+    the ODE; 0 without a damping state); `patch` (`KPPatch` or None).
     """
 
     contacts: ContactPoints
@@ -195,6 +276,8 @@ class ContactResult(eqx.Module):
     force: jax.Array
     truncated: jax.Array
     kbtnh_clipped: jax.Array
+    penetration_rate: jax.Array
+    damping_rate: jax.Array
     patch: KPPatch | None
 
 
@@ -225,8 +308,13 @@ def evaluate_contacts(
     velocity,
     angular_velocity,
     creepage_override=None,
+    *,
+    damping: DampingState | None = None,
+    guess=None,
+    s_hint=None,
 ) -> ContactResult:
-    """The full pipeline for a (batch of) wheelset state(s).
+    """The full pipeline for a (batch of) wheelset state(s): search, patch, normal force,
+    creepages, tangential forces (paper Fig. 1).
 
     **Arguments:**
 
@@ -236,17 +324,43 @@ def evaluate_contacts(
       the axle included: +V/r0 about y for free rolling forward).
     - `creepage_override`: optional `(xi, eta, phi)` prescribed at every contact instead of
       the kinematic creepages (target creepages).
+    - `damping`: optional `DampingState` (`batch + (2, n_zones)`), the reference approach
+      velocity of eq. 43/50 carried by a simulation. With it the normal force is damped
+      with `model.restitution` and `model.damping_law`, the penetration rate is computed
+      from the motion (`penetration_rate`) and the state's rate is returned
+      (`damping_rate`, `normal.reference_velocity_rate`). Without it the force is elastic.
+    - `guess`, `s_hint`: optional warm start of the contact search (`find_contacts`).
+
+    The penetration rate is the approach velocity of the wheel's material point at Q along
+    the contact normal, `delta_dot = -n_c . (v + omega x (Q - c))` (rails at rest): it is
+    the exact time derivative of eq. 21 at the solution of eq. 18, because the motion of
+    the contact points over the surfaces is tangential to them (`tests/test_contact_rates.py`
+    checks it against the search's own derivative).
 
     **Returns:** `ContactResult`, leading shape `batch + (2, n_zones)`.
     """
-    contacts = find_contacts(geometry, track, state)
+    search_options = {}
+    if guess is not None:
+        search_options["guess"] = guess
+    if s_hint is not None:
+        search_options["s_hint"] = s_hint
+    contacts = find_contacts(geometry, track, state, **search_options)
     shape = contacts.penetration.shape
     active = contacts.in_contact
     delta = jnp.where(active, contacts.penetration, 0.0)
     mat = model.material
-    if model.method == "hertz":
+
+    centre = state.position[..., None, None, :]
+    rel = contacts.q_point - centre
+    v = jnp.broadcast_to(jnp.asarray(velocity, dtype=float), state.batch_shape + (3,))
+    w = jnp.broadcast_to(jnp.asarray(angular_velocity, dtype=float), state.batch_shape + (3,))
+    normal_dir = jnp.where(active[..., None], contacts.frame[..., :, 2], 0.0)
+    point_velocity = v[..., None, None, :] + jnp.cross(w[..., None, None, :], rel)
+    delta_dot = jnp.where(active, -jnp.sum(normal_dir * point_velocity, axis=-1), 0.0)
+
+    if model.method == Method.HERTZ:
         ellipse = hertz_ellipse_from_penetration(contacts.A, contacts.B, delta, mat)
-        normal_force = jnp.where(active, ellipse.normal_force, 0.0)
+        elastic = jnp.where(active, ellipse.normal_force, 0.0)
         a, b = ellipse.a, ellipse.b
         y0 = psi = jnp.zeros(shape)
         max_pressure = ellipse.max_pressure
@@ -275,17 +389,29 @@ def evaluate_contacts(
         patch = jax.tree_util.tree_map(stack, *patches)
         normal = jax.tree_util.tree_map(stack, *normals)
         sdec = sdec_parameters(patch)
-        normal_force = jnp.where(active, normal.force, 0.0)
+        elastic = jnp.where(active, normal.force, 0.0)
         a, b, y0, psi = sdec.a, sdec.b, sdec.y0, sdec.psi
         max_pressure = jnp.where(active, normal.max_pressure, 0.0)
         length, width, area = patch.length, patch.width, patch.area
         truncated = active & normal.truncated
+
+    if damping is None:
+        normal_force = elastic
+        delta_dot = jnp.zeros(shape)
+        damping_rate = jnp.zeros(shape)
+    else:
+        stored = jnp.broadcast_to(damping.delta_dot_max, shape)
+        reference = reference_velocity(stored, delta_dot)
+        factor = damping_factor(delta_dot, reference, model.restitution, model.damping_law.value)
+        normal_force = jnp.maximum(elastic * factor, 0.0)
+        # Eq. 43/50 scale the pressure with the force: the patch stays that of the
+        # penetration, the maximum pressure follows the damped force.
+        max_pressure = max_pressure * jnp.where(elastic > 0, factor, 1.0)
+        damping_rate = reference_velocity_rate(
+            stored, delta_dot, active, DAMPING_RISE_TIME, DAMPING_RESET_TIME
+        )
     g = jnp.where(b > 0, a / jnp.where(b > 0, b, 1.0), 0.0)
 
-    centre = state.position[..., None, None, :]
-    rel = contacts.q_point - centre
-    v = jnp.broadcast_to(jnp.asarray(velocity, dtype=float), state.batch_shape + (3,))
-    w = jnp.broadcast_to(jnp.asarray(angular_velocity, dtype=float), state.batch_shape + (3,))
     speed = jnp.linalg.norm(v, axis=-1)
     xi, eta, phi = creepages(
         v[..., None, None, :], w[..., None, None, :], rel, contacts.frame, speed[..., None, None]
@@ -293,9 +419,7 @@ def evaluate_contacts(
     if creepage_override is not None:
         xi, eta, phi = (jnp.broadcast_to(jnp.asarray(c, dtype=float), shape) for c in creepage_override)
 
-    if model.tangential == "kbtnh":
-        from .tangential._kbtnh import kbtnh_forces
-
+    if model.tangential == CreepLaw.KBTNH:
         # SDEC semi-axes: b_neg on the field side (-y_c), b_pos on the gauge side (+y_c).
         ok = active & (a > 0)
         b_neg = jnp.where(ok, b * (1.0 - psi), 1.0)
@@ -306,9 +430,10 @@ def evaluate_contacts(
         )
         clipped = clipped & ok
     else:
-        fx, fy, mz = polach(
+        fx, fy, mz = model.polach(
             jnp.where(active, a, 0.0), jnp.where(active, b, 0.0), normal_force, xi, eta, phi,
             model.friction, mat.shear_modulus, mat.poisson_ratio,
+            speed[..., None, None] if model.polach.falling_friction else None,
         )
         clipped = jnp.zeros(shape, bool)
     fx, fy, mz = (jnp.where(active, f, 0.0) for f in (fx, fy, mz))
@@ -332,8 +457,22 @@ def evaluate_contacts(
         force=force,
         truncated=truncated,
         kbtnh_clipped=clipped,
+        penetration_rate=delta_dot,
+        damping_rate=damping_rate,
         patch=patch,
     )
+
+
+def wheelset_load(result: ContactResult, state: WheelsetState):
+    """Net contact load on a wheelset from its contacts: force [N] and moment about the
+    wheelset centre [N m], each `batch + (3,)`, track coordinates. The moment includes the
+    spin moments `m_z n_c` of the tangential models (zero for Polach)."""
+    centre = state.position[..., None, None, :]
+    active = result.in_contact[..., None]
+    arm = jnp.where(active, result.contacts.q_point - centre, 0.0)
+    normal_dir = jnp.where(active, result.contacts.frame[..., :, 2], 0.0)
+    moment = jnp.cross(arm, result.force) + result.mz[..., None] * normal_dir
+    return jnp.sum(result.force, axis=(-3, -2)), jnp.sum(moment, axis=(-3, -2))
 
 
 class StaticSolution(eqx.Module):
