@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import sys
 
 __all__ = ["cache_disabled_by_environment", "default_cache_dir", "enable_compilation_cache"]
 
@@ -49,14 +50,23 @@ def enable_compilation_cache(path=None, *, min_compile_time_s: float = 0.1) -> p
 
     **Returns:** the folder. **Raises** `OSError` when it cannot be created or written.
     Call it before the first computation: JAX fixes the cache at its first compilation.
+    When JAX is not imported yet, the settings go into the environment variables JAX reads
+    at import (`JAX_COMPILATION_CACHE_DIR`, ...), so that this call stays cheap; they are
+    then inherited by child processes too.
     """
-    import jax
-
     folder = pathlib.Path(path).expanduser() if path is not None else default_cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
     if not os.access(folder, os.W_OK | os.X_OK):
         raise OSError(f"compilation cache folder {folder} is not writable")
-    jax.config.update("jax_compilation_cache_dir", str(folder))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", float(min_compile_time_s))
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    settings = {
+        "jax_compilation_cache_dir": str(folder),
+        "jax_persistent_cache_min_compile_time_secs": float(min_compile_time_s),
+        "jax_persistent_cache_min_entry_size_bytes": 0,
+    }
+    if "jax" in sys.modules:
+        for name, value in settings.items():
+            sys.modules["jax"].config.update(name, value)
+    else:  # JAX reads these variables when it is imported; importing it here costs seconds
+        for name, value in settings.items():
+            os.environ[name.upper()] = str(value)
     return folder

@@ -8,13 +8,15 @@ library inside their `run`.
 Shared behaviour (`main`): every parser takes negative numbers in any notation
 (`_output.FloatFriendlyParser`); every subcommand takes `--no-cache`, and unless it (or
 `WHEELRAIL_NO_COMPILATION_CACHE=1`) is given the JAX persistent compilation cache is
-switched on (`wheelrail_jax.compilation`); `ValueError`/`OSError` give one error line
+switched on (`wheelrail_jax.compilation`); a float option that is not finite is refused
+before any work; `ValueError`/`OSError` give one error line
 and exit status 2; Ctrl-C gives a one-line message and exit status 130 (SIGTERM: 143).
 """
 
 from __future__ import annotations
 
 import importlib
+import math
 import sys
 
 from ._output import FloatFriendlyParser, handle_signals
@@ -45,6 +47,16 @@ def build_parser() -> FloatFriendlyParser:
     return parser
 
 
+def check_finite_options(args) -> None:
+    """Every float option (or list of floats) must be finite: `nan` or `inf` from a script
+    is refused with the option's name before any work."""
+    for name, value in vars(args).items():
+        values = value if isinstance(value, list) else [value]
+        for v in values:
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ValueError(f"--{name.replace('_', '-')} must be finite, got {value}")
+
+
 def _enable_cache(args) -> None:
     from ..compilation import cache_disabled_by_environment, enable_compilation_cache
 
@@ -60,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
     name = f"wheelrail {args.command}"
     try:
         with handle_signals():
+            check_finite_options(args)
             _enable_cache(args)
             return int(args.func(args) or 0)
     except KeyboardInterrupt as err:

@@ -11,7 +11,22 @@ at `--speed` V [m/s] with `--omega` [rad/s] about the axle (default V/r0, free r
 (the paper's KBTNH, default for `--method nonhertz`, with the shipped table,
 `$WHEELRAIL_KBTNH_TABLE` or `--kbtnh-table PATH`) or `--tangential polach` (default for
 `--method hertz`). `--json` prints
-`{"wheelset": {...}, "contacts": [...]}`; `--plot FILE` draws the patches (paper Fig. 6, 10).
+`{"wheelset": {...}, "contacts": [...], "warnings": [...]}` (strict JSON: a value that is not
+finite is null with a warning); `--plot FILE` draws the patches (paper Fig. 6, 10).
+Implausible states are flagged in `warnings` (and on stderr): a penetration above 1 mm, a
+contact point beyond the flange tip or off a profile, a truncated patch, a clipped KBTNH
+input, a search that did not converge (`wheelrail_jax.diagnostics`).
+
+Batch mode, one compilation for all cases:
+
+    wheelrail static --input cases.jsonl --output results.jsonl --method hertz
+
+One case per JSON line (or CSV row) with the keys `shift_m`, `yaw_rad`, `vertical_load_N`
+or `height_m` (then `roll_rad`), `speed_m_per_s`, `omega_rad_per_s`, `xi`, `eta`,
+`phi_per_m` (all three or none), and `id`, `case`, `name` (copied through); a key a case
+does not give takes the option's value. Profiles, model and material are the options'.
+Each output line holds `line`, `wheelset`, `contacts` and `warnings`, or `error`; lines are
+written as they are computed (`<output>.partial` until complete, kept on Ctrl-C).
 """
 
 from __future__ import annotations
@@ -19,10 +34,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 
 import numpy as np
 
 from ._options import add_wheelset_options, build_wheelset
+from ._output import RowStream, check_output_path, dumps_strict, report_errors
 
 SIDES = ("left", "right")
 
@@ -67,10 +84,21 @@ def register(subparsers) -> None:
                         "kbtnh_extended_exact.npz, tables/ of the repository)")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--plot", default=None, metavar="FILE", help="draw the contact patches")
+    p.add_argument("--input", default=None, metavar="CASES",
+                   help="batch mode: cases file (.jsonl or .csv, '-' = stdin), see above")
+    p.add_argument("--output", default="-", metavar="RESULTS",
+                   help="batch mode: results file (JSON lines, '-' = stdout)")
     p.set_defaults(func=run)
 
 
 def _check(args) -> None:
+    for name in ("shift", "yaw", "roll", "speed", "omega", "ds", "epsilon", "mu",
+                 "young_modulus", "poisson_ratio", "shear_modulus", "max_half_width"):
+        value = getattr(args, name, None)
+        if value is not None and not math.isfinite(value):
+            raise ValueError(f"--{name.replace('_', '-')} must be finite, got {value}")
+    if args.creepages is not None and not all(math.isfinite(c) for c in args.creepages):
+        raise ValueError(f"--creepages must be finite, got {args.creepages}")
     if args.vertical_load is None and args.height is None:
         raise ValueError("give --vertical-load (N per wheel) or --height (m)")
     if args.height is not None and not (0.2 <= args.height <= 1.0):
@@ -110,8 +138,11 @@ def build_case(args):
     return geometry, track, model
 
 
-def contact_records(solution, geometry, method: str) -> list[dict]:
-    """One JSON-ready record per active contact of a `StaticSolution` (unbatched)."""
+def contact_records(solution, geometry, method: str, flags=None) -> list[dict]:
+    """One JSON-ready record per active contact of a `StaticSolution` (unbatched); with
+    `flags` (`diagnostics.contact_flags`) each record gets its `warnings`."""
+    from ..diagnostics import flag_messages
+
     res = solution.result
     c = res.contacts
     out = []
@@ -154,6 +185,9 @@ def contact_records(solution, geometry, method: str) -> list[dict]:
                 "xi": f(res.xi), "eta": f(res.eta), "phi_per_m": f(res.phi),
                 "fx_N": f(res.fx), "fy_N": f(res.fy), "mz_Nm": f(res.mz),
                 "kbtnh_clipped": bool(np.asarray(res.kbtnh_clipped)[side, zone]),
+                "converged": bool(np.asarray(c.converged)[side, zone]),
+                "warnings": ([] if flags is None else
+                             flag_messages(flags, (side, zone), c, geometry)),
             })
     return out
 
@@ -215,36 +249,66 @@ def plot_patches(path, solution, geometry, method: str) -> None:
     plt.close(fig)
 
 
-def run(args) -> int:
-    _check(args)
+def solve_case(args, geometry, track, model):
+    """`static_contact` for the parsed (or batch-row) arguments; compiled once per mode."""
     from ..contact import static_contact
 
-    geometry, track, model = build_case(args)
-    solution = static_contact(
+    return static_contact(
         model, geometry, track, shift=args.shift, yaw=args.yaw,
         vertical_load=args.vertical_load, height=args.height,
         roll=args.roll if args.height is not None else None,
         speed=args.speed, axle_spin=args.omega, creepage_override=args.creepages,
     )
-    records = contact_records(solution, geometry, args.method)
+
+
+def case_document(solution, geometry, track, model, method: str) -> dict:
+    """`{"wheelset", "contacts", "warnings"}` of one solved case (JSON-ready; may hold
+    non-finite numbers, which `dumps_strict` turns into null with a warning)."""
+    from ..diagnostics import contact_flags, flag_messages
+
+    res = solution.result
+    flags = contact_flags(geometry, track, res.contacts, res)
+    records = contact_records(solution, geometry, method, flags)
     wheelset = {
         "z_m": float(np.asarray(solution.state.z)),
         "roll_rad": float(np.asarray(solution.state.roll)),
         "vertical_force_N": np.asarray(solution.vertical_force).tolist(),
         "converged": bool(np.asarray(solution.converged)),
-        "method": args.method,
+        "method": method,
         "tangential": model.tangential,
     }
-    if args.method == "nonhertz":
+    if method == "nonhertz":
         wheelset["kp_scaling"] = model.kp_scaling
     if model.tangential == "kbtnh":
         meta = model.kbtnh_table.info
         wheelset["kbtnh_table"] = {k: meta.get(k) for k in ("grid", "solver", "settings",
                                                               "created_utc")}
+    warnings = []
+    if not wheelset["converged"]:
+        warnings.append("the load equilibrium (height, roll) did not converge")
+    active = np.asarray(res.in_contact)
+    for side in range(2):
+        for zone in range(active.shape[1]):
+            for message in flag_messages(flags, (side, zone), res.contacts, geometry):
+                warnings.append(f"{SIDES[side]} {geometry.zone_names[zone]}: {message}")
+    return {"wheelset": wheelset, "contacts": records, "warnings": warnings}
+
+
+def run(args) -> int:
+    check_output_path(args.plot, "--plot")
+    if args.input is not None:
+        return run_batch(args)
+    if args.output != "-":
+        raise ValueError("--output is for batch mode (--input); use --json for one case")
+    _check(args)
+    geometry, track, model = build_case(args)
+    solution = solve_case(args, geometry, track, model)
+    document = case_document(solution, geometry, track, model, args.method)
+    wheelset, records = document["wheelset"], document["contacts"]
     if args.plot:
         plot_patches(args.plot, solution, geometry, args.method)
     if args.json:
-        print(json.dumps({"wheelset": wheelset, "contacts": records}, indent=1))
+        print(dumps_strict(document, indent=1))
     else:
         print(f"wheelset z = {wheelset['z_m']:.6f} m, roll = {wheelset['roll_rad']:.3e} rad, "
               f"Fz = {wheelset['vertical_force_N']} N, converged = {wheelset['converged']}")
@@ -254,4 +318,101 @@ def run(args) -> int:
                   f"N={r['normal_force_N']:9.1f} N L={r['patch']['length_m'] * 1e3:6.2f} mm "
                   f"W={r['patch']['width_m'] * 1e3:6.2f} mm p={r['max_pressure_Pa'] / 1e6:7.1f} MPa "
                   f"Fx={r['fx_N']:8.1f} Fy={r['fy_N']:8.1f} N")
+    for message in document["warnings"]:
+        print(f"wheelrail static: warning: {message}", file=sys.stderr)
     return 0 if wheelset["converged"] else 1
+
+
+# Batch keys -> option attributes.
+BATCH_KEYS = {
+    "shift_m": "shift", "yaw_rad": "yaw", "vertical_load_N": "vertical_load",
+    "height_m": "height", "roll_rad": "roll", "speed_m_per_s": "speed",
+    "omega_rad_per_s": "omega",
+}
+_CREEPAGE_KEYS = ("xi", "eta", "phi_per_m")
+_PASSTHROUGH = ("id", "case", "name")
+
+
+def case_arguments(args, record) -> argparse.Namespace | str:
+    """The options with one batch case's values, checked; or an error naming the key."""
+    from ._creep import _to_float, _unknown_key_message
+
+    allowed = frozenset(BATCH_KEYS) | frozenset(_CREEPAGE_KEYS) | frozenset(_PASSTHROUGH)
+    for key in record:
+        message = _unknown_key_message(key, allowed)
+        if message:
+            return f"key {message}"
+    values = vars(args).copy()
+    for key, attribute in BATCH_KEYS.items():
+        if key in record:
+            value = _to_float(record[key])
+            if value is None or not math.isfinite(value):
+                return f"key '{key}': not a finite number ({str(record[key])[:60]!r})"
+            values[attribute] = value
+    if "vertical_load_N" in record and "height_m" not in record:
+        values["height"] = None
+    if "height_m" in record and "vertical_load_N" not in record:
+        values["vertical_load"] = None
+    if "vertical_load_N" in record and "height_m" in record:
+        return "give one of the keys 'vertical_load_N' and 'height_m'"
+    given = [k for k in _CREEPAGE_KEYS if k in record]
+    if given:
+        if len(given) != 3:
+            missing = [k for k in _CREEPAGE_KEYS if k not in record]
+            return f"key '{missing[0]}': missing (give xi, eta, phi_per_m together)"
+        creepages = [_to_float(record[k]) for k in _CREEPAGE_KEYS]
+        for key, value in zip(_CREEPAGE_KEYS, creepages):
+            if value is None or not math.isfinite(value):
+                return f"key '{key}': not a finite number ({str(record[key])[:60]!r})"
+        values["creepages"] = creepages
+    case = argparse.Namespace(**values)
+    try:
+        _check(case)
+    except ValueError as err:
+        return str(err).replace("--vertical-load", "vertical_load_N").replace(
+            "--height", "height_m").replace("--shift", "shift_m").replace(
+            "--yaw", "yaw_rad").replace("--speed", "speed_m_per_s")
+    return case
+
+
+def run_batch(args) -> int:
+    """`--input` mode: every case with one model, geometry and track (compiled once)."""
+    from ._creep import _format_of, _read_csv, _read_jsonl, check_paths
+
+    if args.json:
+        raise ValueError("--json is for one case; batch results are JSON lines (--output)")
+    if args.plot:
+        raise ValueError("--plot is for one case, not for --input")
+    if _format_of(args.output, None) != "jsonl":
+        raise ValueError(f"--output {args.output}: batch results are JSON lines (.jsonl)")
+    check_paths(args.input, args.output)
+    in_format = _format_of(args.input, None)
+    allowed = frozenset(BATCH_KEYS) | frozenset(_CREEPAGE_KEYS) | frozenset(_PASSTHROUGH)
+    records = _read_csv(args.input, allowed) if in_format == "csv" else _read_jsonl(args.input)
+    geometry, track, model = build_case(args)
+    errors, failed = [], 0
+    with RowStream(args.output, "jsonl", command="static") as out:
+        for line, record in records:
+            row = {"line": line}
+            if isinstance(record, dict):
+                row.update({k: record[k] for k in _PASSTHROUGH if k in record})
+                case = case_arguments(args, record)
+            else:
+                case = record
+            if isinstance(case, str):
+                row["error"] = f"line {line}: {case}"
+                errors.append(row["error"])
+            else:
+                try:
+                    solution = solve_case(case, geometry, track, model)
+                except ValueError as err:
+                    row["error"] = f"line {line}: {err}"
+                    errors.append(row["error"])
+                else:
+                    document = case_document(solution, geometry, track, model, args.method)
+                    clean = dumps_strict(document)  # non-finite values -> null + warning
+                    row.update(json.loads(clean))
+                    failed += not row["wheelset"]["converged"]
+            out.write([row])
+    report_errors("static", errors)
+    return 1 if errors or failed else 0
