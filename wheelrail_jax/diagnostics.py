@@ -125,7 +125,7 @@ def flag_messages(flags, index, contacts, geometry, *,
     }
     messages = [_TEXT[name].format(**values) for name in FLAGS[:-1] if flags[name][index]]
     if flags["penetration_without_contact"][index]:
-        reasons = "; ".join(messages) or "the search rejected the point"
+        reason = "for the reasons above" if messages else "(the search rejected the point)"
         messages.append(f"positive penetration {values['pen']:.3g} mm but not counted as a "
-                        f"contact: {reasons}")
+                        f"contact {reason}")
     return messages

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 import numpy as np
 
 from ._options import add_wheelset_options, build_wheelset
+from ._output import check_output_path, dumps_strict
 
 # A zone counts as touching at zero load when its penetration exceeds -1 um.
 _TOUCH_TOLERANCE = 1e-6
@@ -20,7 +20,10 @@ flange zones. The shift is the wheelset's lateral displacement along the track y
 positive to the LEFT (docs/conventions.md). wheel_u_m / rail_u_m are the lateral profile
 coordinates of the contact points: positive towards the field side, flange and gauge face
 at negative values, for both wheels. contact_angle_rad is positive when the contact normal
-leans towards the track centre. in_contact means the zone touches (penetration > -1 um)."""
+leans towards the track centre. in_contact means the zone touches (penetration > -1 um).
+Each record's warnings list implausible states (contact point beyond the flange tip or off
+a profile, a search that did not converge, a positive penetration not counted as contact,
+with the reason); the table marks such rows with '!' and lists the warnings after it."""
 
 
 def register(subparsers) -> None:
@@ -68,7 +71,10 @@ def compute(args):
 
 
 def _records(geometry, track, result):
+    from ..diagnostics import contact_flags, flag_messages
+
     c = result.contacts
+    flags = contact_flags(geometry, track, c)
     pen = np.asarray(c.penetration)
     on_profiles = np.stack(
         [np.asarray(zone.contains(c.wheel_y[..., z])) for z, zone in enumerate(geometry.wheel_zones)], axis=-1
@@ -88,6 +94,7 @@ def _records(geometry, track, result):
                     contact_angle_rad=float(c.contact_angle[i, k, z]),
                     rolling_radius_m=float(c.rolling_radius[i, k, z]),
                     penetration_m=float(pen[i, k, z]),
+                    warnings=flag_messages(flags, (i, k, z), c, geometry),
                 ))
     return rows
 
@@ -130,6 +137,7 @@ def _plot(path, geometry, track, result):
 
 
 def run(args) -> int:
+    check_output_path(args.plot, "--plot")
     geometry, track, result = compute(args)
     if not bool(np.all(np.asarray(result.converged))):
         bad = np.asarray(result.shift)[~np.asarray(result.converged)]
@@ -145,8 +153,7 @@ def run(args) -> int:
                 np.asarray(result.delta_r), np.asarray(result.converged),
             )
         ]
-        json.dump({"contacts": rows, "wheelset": rigid}, sys.stdout, indent=1)
-        print()
+        print(dumps_strict({"contacts": rows, "wheelset": rigid}, indent=1))
         return 0
     header = (f"{'shift mm':>9} {'side':>5} {'zone':>6} {'contact':>7} {'wheel y mm':>10} "
               f"{'rail y mm':>10} {'angle deg':>9} {'radius mm':>10} {'penetr. um':>10}")
@@ -155,8 +162,15 @@ def run(args) -> int:
         print(f"{row['shift_m'] * 1e3:9.2f} {row['side']:>5} {row['zone']:>6} {'yes' if row['in_contact'] else 'no':>7} "
               f"{row['wheel_u_m'] * 1e3:10.3f} {row['rail_u_m'] * 1e3:10.3f} "
               f"{np.degrees(row['contact_angle_rad']):9.3f} {row['rolling_radius_m'] * 1e3:10.3f} "
-              f"{row['penetration_m'] * 1e6:10.3f}")
+              f"{row['penetration_m'] * 1e6:10.3f}{' !' if row['warnings'] else ''}")
     print(f"\n{'shift mm':>9} {'delta r mm':>10} {'roll mrad':>9}")
     for s, d, r in zip(np.asarray(result.shift), np.asarray(result.delta_r), np.asarray(result.roll)):
         print(f"{s * 1e3:9.2f} {d * 1e3:10.4f} {r * 1e3:9.4f}")
+    flagged = [row for row in rows if row["warnings"]]
+    if flagged:
+        print("\nwarnings (rows marked !):")
+        for row in flagged:
+            for message in row["warnings"]:
+                print(f"  shift {row['shift_m'] * 1e3:.2f} mm {row['side']} {row['zone']}: "
+                      f"{message}")
     return 0

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 import pathlib
+import sys
+
+from ._output import check_output_path
 
 
 def register(subparsers) -> None:
@@ -15,7 +18,8 @@ def register(subparsers) -> None:
     gen = sub.add_parser(
         "generate", help="solve the SDEC tangential problem on a grid and write a .npz table",
         description="Resumable: finished shapes are kept in <output>.chunks and skipped when "
-        "the same command is run again.",
+        "the same command is run again (also after Ctrl-C, which exits with status 130). "
+        "Settings, grid and output path are checked before any work.",
     )
     gen.add_argument("--grid", default="paper",
                      help="'paper' (Tab. 2), 'extended', or a JSON file with the axes "
@@ -41,8 +45,14 @@ def _grid_argument(value: str):
         raise ValueError(f"grid file {path}: {err}") from err
 
 
+def _count_chunks(folder: pathlib.Path) -> int:
+    if not folder.is_dir():
+        return 0
+    return sum(1 for f in folder.glob("*.npz") if not f.name.endswith(".tmp.npz"))
+
+
 def run(args) -> int:
-    from ..tables import generate_table
+    from ..tables import check_table_settings, generate_table, table_grid
 
     grid = _grid_argument(args.grid)
     settings = None
@@ -56,8 +66,24 @@ def run(args) -> int:
     output = pathlib.Path(args.output)
     if output.suffix != ".npz":
         raise ValueError(f"--output must end in .npz, got {output}")
-    table = generate_table(grid, args.solver, output, settings=settings,
-                           chunk_dir=args.chunk_dir, progress=not args.no_progress)
+    check_output_path(output)
+    chunks = pathlib.Path(args.chunk_dir) if args.chunk_dir else pathlib.Path(f"{output}.chunks")
+    # The chunk folder is created by the run; an existing one must take new chunks.
+    check_output_path(chunks / "chunk.npz" if chunks.is_dir() else chunks, "--chunk-dir")
+    try:
+        settings = check_table_settings(args.solver, settings)
+        table_grid(grid)
+    except ValueError as err:
+        raise ValueError(f"--settings/--grid: {err}") from None
+    before = _count_chunks(chunks)
+    try:
+        table = generate_table(grid, args.solver, output, settings=settings,
+                               chunk_dir=chunks, progress=not args.no_progress)
+    except KeyboardInterrupt:
+        done = _count_chunks(chunks)
+        print(f"wheelrail tables generate: {done - before} shapes solved in this run, {done} "
+              f"kept in {chunks}; run the same command again to resume", file=sys.stderr)
+        raise
     info = table.info
     print(f"wrote {output}: {info['cases']} cases, {info['shapes_computed_this_run']} shapes "
           f"solved in this run ({info['solve_seconds_this_run']} s; all shapes "
