@@ -133,3 +133,43 @@ def test_two_devices_shard_the_batch(tmp_path):
     assert data["n"] == 2
     single = generate_table(TINY, "fastsim", settings=SETTINGS, progress=False)
     assert np.allclose(np.array(data["v"]), np.asarray(single.values), atol=1e-12)
+
+
+def test_scaled_format_and_exact_grid_size(tmp_path):
+    """Unscaled tables are written as format 1, scaled ones as format 2 with their scale
+    factors (required on reading); the exact solver's grid is refined along x on elongated
+    shapes only, and not beyond mx_max."""
+    from wheelrail_jax.tables import creep_scales, exact_grid_size
+
+    plain = generate_table(TINY, "fastsim", settings=SETTINGS, progress=False)
+    scaled = generate_table({**TINY, "creep_scaling": "kalker"}, "fastsim", settings=SETTINGS,
+                            progress=False)
+    for table, version in ((plain, 1), (scaled, 2)):
+        path = save_table(table, tmp_path / f"v{version}.npz")
+        with np.load(path) as data:
+            assert int(data["format_version"]) == version
+            content = dict(data)
+        back = load_table(path)
+        assert np.array_equal(np.asarray(back.values), np.asarray(table.values))
+    assert back.info["creep_scaling"] == "kalker"
+    kv, kc = creep_scales(np.array(TINY["g"]), "kalker", 0.3)
+    assert np.allclose(np.asarray(back.v_scale), kv) and np.allclose(np.asarray(back.chi_scale), kc)
+    # Scaled nodes are solved at the normalised creepage u / k(g).
+    from wheelrail_jax import Material
+    from wheelrail_jax.tables import shape_solver
+
+    fun = shape_solver("fastsim", 2.0, 0.5, SETTINGS, Material())
+    direct = np.asarray(fun(np.array([[0.5 / kv[1], 0.0, 1.0 / kc[1]]])))[0]
+    assert np.allclose(np.asarray(back.values)[1, 1, 1, 1, 1], direct, atol=1e-12)
+    del content["v_scale"]
+    np.savez_compressed(tmp_path / "noscale.npz", **content)
+    with pytest.raises(ValueError, match="v_scale"):
+        load_table(tmp_path / "noscale.npz")
+    with pytest.raises(ValueError, match="creep_scaling"):
+        table_grid({**TINY, "creep_scaling": "magic"})
+    base = {"mx": 24, "my": 24, "mx_max": 48}
+    assert exact_grid_size(0.2, base) == (24, 24)
+    assert exact_grid_size(1.0, base) == (24, 24)
+    assert exact_grid_size(5.0, base) == (40, 24)
+    assert exact_grid_size(10.0, base) == (48, 24)
+    assert exact_grid_size(10.0, {"mx": 24, "my": 24}) == (24, 24)

@@ -15,8 +15,13 @@ Reversal first brings xi_n >= 0, then the mirror brings chi >= 0. These reproduc
 lists as (f_x^3, -f_y^3, -m_z^3); the mirror maps it to cell 1 (eta > 0, psi > 0), i.e.
 (f_x^1, -f_y^1, -m_z^1), which is what is implemented (a misprint in Tab. 3).
 
-Outside the table's domain each normalised input is clipped to its axis range (the paper
-truncates, §7) and the evaluation is flagged `clipped`.
+Tables with scaled creepage axes (`wheelrail_jax.tables`, format 2) store u_v = k_v(g) v and
+u_chi = k_chi(g) chi; the lookup scales v and chi with the factors interpolated linearly in g
+between the g nodes (exact at the nodes) before interpolating.
+
+Outside the table's domain each input (g, psi, v, chi after scaling; alpha is always inside
+after the symmetries) is clipped to its axis range (the paper truncates, §7) and the
+evaluation is flagged `clipped`; NaN inputs are flagged too.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._checks import is_concrete
 from ._sdec import check_sdec_axes, sdec_pmax
 
 __all__ = ["kbtnh_lookup", "kbtnh_lookup_reduced", "kbtnh_forces"]
@@ -41,38 +47,79 @@ def _locate(x, knots):
     return idx, (x - lo) / (hi - lo)
 
 
+def _locate_rows(x, rows):
+    """`_locate` with per-point knots `rows` (..., n) (x inside each row's range)."""
+    idx = jnp.sum(x[..., None] >= rows[..., 1:-1], axis=-1)
+    lo = jnp.take_along_axis(rows, idx[..., None], axis=-1)[..., 0]
+    hi = jnp.take_along_axis(rows, idx[..., None] + 1, axis=-1)[..., 0]
+    return idx, (x - lo) / (hi - lo)
+
+
 def kbtnh_lookup_reduced(table, g, psi, v, alpha, chi):
     """Multilinear interpolation in the stored domain (no symmetry), with clipping.
 
     **Arguments:** `table`: `KbtnhTable`; `g`, `psi`, `v`, `alpha` [rad], `chi`: arrays of one
-    broadcast shape (alpha in [-pi/2, pi/2], chi >= 0 for meaningful results).
+    broadcast shape (alpha in [-pi/2, pi/2], chi >= 0 for meaningful results); `v` and `chi`
+    normalised (eq. 52-53), scaled here when the table's axes are scaled. With per-slab axes
+    (v, chi of shape (n_g, n)), each of the two bracketing g slabs is interpolated on its own
+    axes at the same scaled creepage, then the two are blended in g.
 
     **Returns:** `(values, clipped)`: values (..., 3) = (f_x, f_y, m_z); `clipped` (...) bool,
-    True where any input was outside the table's range and clipped to it.
+    True where any input was outside the table's range (of a g slab with non-zero weight) and
+    clipped to it.
     """
-    inputs = jnp.broadcast_arrays(*(jnp.asarray(u, dtype=float) for u in (g, psi, v, alpha, chi)))
-    axes = (table.g, table.psi, table.v, table.alpha, table.chi)
-    clipped = jnp.zeros(inputs[0].shape, dtype=bool)
-    idx, wts = [], []
-    for x, knots in zip(inputs, axes):
-        xc = jnp.clip(x, knots[0], knots[-1])
-        clipped = clipped | (xc != x)
-        i, t = _locate(xc, knots)
-        idx.append(i)
-        wts.append(t)
+    g, psi, v, alpha, chi = jnp.broadcast_arrays(
+        *(jnp.asarray(u, dtype=float) for u in (g, psi, v, alpha, chi)))
+    clipped = jnp.zeros(g.shape, dtype=bool)
+
+    def clip_locate(x, knots):
+        xc = jnp.clip(x, knots[..., 0], knots[..., -1])
+        if knots.ndim == 1:
+            i, t = _locate(xc, knots)
+        else:
+            i, t = _locate_rows(xc, knots)
+        return i, t, xc != x
+
+    i_g, t_g, out_g = clip_locate(g, table.g)
+    i_p, t_p, out_p = clip_locate(psi, table.psi)
+    i_a, t_a, out_a = clip_locate(alpha, table.alpha)
+    clipped = out_g | out_p | out_a
+    if table.v_scale is not None:
+        # Scale factors of this g, linear between the g nodes (exact at the nodes).
+        v = v * ((1.0 - t_g) * table.v_scale[i_g] + t_g * table.v_scale[i_g + 1])
+        chi = chi * ((1.0 - t_g) * table.chi_scale[i_g] + t_g * table.chi_scale[i_g + 1])
+    per_slab = table.v.ndim == 2
+    # (index, weight) of v and chi for the lower and the upper g slab.
+    loc_v, loc_c = [], []
+    for bit in (0, 1):
+        if per_slab:
+            rows = i_g + bit
+            iv, tv, ov = clip_locate(v, table.v[rows])
+            ic, tc, oc = clip_locate(chi, table.chi[rows])
+            # A slab only counts where it has weight (g on a node uses one slab).
+            live = (t_g < 1.0) if bit == 0 else (t_g > 0.0)
+            clipped = clipped | ((ov | oc) & live)
+        elif bit == 0:
+            iv, tv, ov = clip_locate(v, table.v)
+            ic, tc, oc = clip_locate(chi, table.chi)
+            clipped = clipped | ov | oc
+        loc_v.append((iv, tv))
+        loc_c.append((ic, tc))
     shape = table.values.shape[:5]
-    strides = np.cumprod((1,) + shape[:0:-1])[::-1]
+    strides = [int(s) for s in np.cumprod((1,) + shape[:0:-1])[::-1]]
     flat = table.values.reshape(-1, 3)
-    base = sum(i * int(s) for i, s in zip(idx, strides))
-    out = jnp.zeros(inputs[0].shape + (3,), dtype=flat.dtype)
+    base_gpa = i_g * strides[0] + i_p * strides[1] + i_a * strides[3]
+    bases = [base_gpa + loc_v[b][0] * strides[2] + loc_c[b][0] * strides[4] for b in (0, 1)]
+    out = jnp.zeros(g.shape + (3,), dtype=flat.dtype)
     # 32 corners as separate gathers (faster than one 32-wide gather, jax-notes.md).
     for corner in range(32):
-        bits = [(corner >> k) & 1 for k in range(5)]
-        offset = sum(int(s) * bit for s, bit in zip(strides, bits))
-        weight = 1.0
-        for t, bit in zip(wts, bits):
-            weight = weight * (t if bit else 1.0 - t)
-        out = out + weight[..., None] * flat[base + offset]
+        bg, bp, bv, ba, bc = ((corner >> k) & 1 for k in range(5))
+        tv, tc = loc_v[bg][1], loc_c[bg][1]
+        weight = ((t_g if bg else 1.0 - t_g) * (t_p if bp else 1.0 - t_p)
+                  * (tv if bv else 1.0 - tv) * (t_a if ba else 1.0 - t_a)
+                  * (tc if bc else 1.0 - tc))
+        offset = sum(s * b for s, b in zip(strides, (bg, bp, bv, ba, bc)))
+        out = out + weight[..., None] * flat[bases[bg] + offset]
     return out, clipped
 
 
@@ -110,6 +157,20 @@ def kbtnh_lookup(table, g, psi, xi_n, eta_n, chi):
             clipped)
 
 
+def check_poisson_ratio(table, poisson_ratio) -> None:
+    """Raise ValueError unless a concrete `poisson_ratio` equals the table's (to 1e-9); the
+    KBTNH values hold for one nu only (`wheelrail_jax.tangential._sdec`, similarity)."""
+    if not is_concrete(poisson_ratio):
+        return
+    nu = np.asarray(poisson_ratio, dtype=float)
+    if not np.all(np.abs(nu - table.poisson_ratio) <= 1e-9):
+        raise ValueError(
+            f"KBTNH table was computed for Poisson's ratio {table.poisson_ratio:g}, the material "
+            f"has {nu}; the normalised creep forces depend on it: use a material with "
+            f"nu = {table.poisson_ratio:g} or generate a table for this nu "
+            "(wheelrail tables generate)")
+
+
 def kbtnh_forces(table, a, b_neg, b_pos, normal_force, xi, eta, phi, mu, material):
     """KBTNH creep forces on the wheel for an SDEC patch (eq. 52-56).
 
@@ -120,7 +181,9 @@ def kbtnh_forces(table, a, b_neg, b_pos, normal_force, xi, eta, phi, mu, materia
       (field side) and above (gauge side) the junction line y_c = 0 [m].
     - `normal_force` N [N] (>= 0); `xi`, `eta` [-], `phi` [1/m]: creepages of the wheel
       relative to the rail about the junction point Q (docs/conventions.md); `mu` [-].
-    - `material`: `Material` (G enters rho; the table was generated at `table.poisson_ratio`).
+    - `material`: `Material` (G enters rho). The normalised problem depends on Poisson's ratio,
+      so a concrete `material.poisson_ratio` other than `table.poisson_ratio` (0.3 for the
+      shipped tables) raises ValueError; generate a table for that nu instead.
 
     All arguments broadcast; concrete geometry is checked (positive semi-axes) before tracing.
     No contact (N <= 0) gives zero forces.
@@ -128,8 +191,9 @@ def kbtnh_forces(table, a, b_neg, b_pos, normal_force, xi, eta, phi, mu, materia
     **Returns:** `(Fx, Fy, Mz, clipped)` [N, N, N m, bool]: forces on the wheel in the contact
     frame, Mz about the normal through Q (positive x_c -> y_c), and the out-of-domain flag.
     """
-    if not any(isinstance(u, jax.core.Tracer) for u in (a, b_neg, b_pos)):
+    if is_concrete(a, b_neg, b_pos):
         check_sdec_axes(a, b_neg, b_pos)
+    check_poisson_ratio(table, material.poisson_ratio)
     a, b_neg, b_pos, n, xi, eta, phi, mu = jnp.broadcast_arrays(
         *(jnp.asarray(u, dtype=float) for u in (a, b_neg, b_pos, normal_force, xi, eta, phi, mu)))
     in_contact = n > 0.0
