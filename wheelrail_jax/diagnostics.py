@@ -14,6 +14,11 @@ touch, `in_contact` or a positive penetration, are flagged):
   contacts under service loads stay below about 0.2 mm, the paper's largest is 0.13 mm).
 - `off_wheel_profile`, `off_rail_profile`: the contact point lies outside the profile's
   tabulated range `[y_min, y_max]` (the profile is extrapolated there).
+- `flange_climbing`: the wheel contact point lies past the steepest point of the flange
+  (its largest flange angle, 70 deg at y = -39.7 mm on S1002) towards the tip, by more than
+  1 mm: the wheel stands on the rounded flange tip, which no equilibrium of a running
+  wheelset has (Nadal's limit is reached at the steepest point; beyond it the wheel climbs
+  onto the rail head and derails). Large lateral shifts (20-45 mm on S1002/UIC60) give it.
 - `beyond_flange_tip`: the wheel contact point lies past the flange tip (the deepest wheel
   point) on the back of the flange.
 - `truncated`: the non-Hertzian patch reached its window (`ContactResult.truncated`).
@@ -26,16 +31,20 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["FLAGS", "PENETRATION_LIMIT", "contact_flags", "flag_messages", "flange_tip"]
+__all__ = ["FLAGS", "PENETRATION_LIMIT", "contact_flags", "flag_messages", "flange_steepest",
+           "flange_tip"]
 
 # Largest penetration [m] accepted as a plausible wheel-rail contact.
 PENETRATION_LIMIT = 1e-3
 
 FLAGS = ("not_converged", "penetration_implausible", "off_wheel_profile", "off_rail_profile",
-         "beyond_flange_tip", "truncated", "kbtnh_clipped", "penetration_without_contact")
+         "flange_climbing", "beyond_flange_tip", "truncated", "kbtnh_clipped",
+         "penetration_without_contact")
 
-# Tolerance [m] past the flange tip before a contact point counts as beyond it.
+# Tolerances [m] past the flange tip, and past the steepest flange point, before a contact
+# point is flagged.
 _TIP_TOLERANCE = 1e-4
+_CLIMB_TOLERANCE = 1e-3
 
 
 def flange_tip(geometry) -> float:
@@ -47,6 +56,24 @@ def flange_tip(geometry) -> float:
         i = int(np.argmax(z))
         if z[i] > best_z:
             best_y, best_z = float(y[i]), float(z[i])
+    return best_y
+
+
+def flange_steepest(geometry) -> float:
+    """Lateral coordinate y [m] of the steepest wheel-profile point between the flange tip
+    and the tread (largest |dz/dy| at the knots of the zone holding the tip)."""
+    tip = flange_tip(geometry)
+    best_y, best_slope = tip, -1.0
+    for zone in geometry.wheel_zones:
+        y, z = zone.knots
+        if y.size < 3 or not (y[0] <= tip <= y[-1]):
+            continue
+        slope = np.abs(np.gradient(z, y))
+        flank = y > tip
+        if np.any(flank):
+            i = np.flatnonzero(flank)[np.argmax(slope[flank])]
+            if slope[i] > best_slope:
+                best_y, best_slope = float(y[i]), float(slope[i])
     return best_y
 
 
@@ -87,6 +114,8 @@ def contact_flags(geometry, track, contacts, result=None, *,
         "penetration_implausible": touching & (pen > penetration_limit),
         "off_wheel_profile": touching & off_wheel,
         "off_rail_profile": touching & off_rail,
+        "flange_climbing": touching & (wheel_y < flange_steepest(geometry) - _CLIMB_TOLERANCE)
+        & (wheel_y >= flange_tip(geometry) - _TIP_TOLERANCE),
         "beyond_flange_tip": touching & (wheel_y < flange_tip(geometry) - _TIP_TOLERANCE),
         "truncated": touching & _array(getattr(result, "truncated", None), shape).astype(bool),
         "kbtnh_clipped": touching & _array(getattr(result, "kbtnh_clipped", None),
@@ -104,6 +133,9 @@ _TEXT = {
                          "profile's range",
     "off_rail_profile": "rail contact point y = {ry:.2f} mm lies outside the rail profile's "
                         "range",
+    "flange_climbing": "wheel contact point y = {wy:.2f} mm lies past the steepest flange "
+                       "point (y = {steep:.2f} mm), on the flange tip: the wheel climbs onto "
+                       "the rail head (derailment)",
     "beyond_flange_tip": "wheel contact point y = {wy:.2f} mm lies beyond the flange tip "
                          "(y = {tip:.2f} mm)",
     "truncated": "the contact patch reached its window and was truncated (raise "
@@ -122,6 +154,7 @@ def flag_messages(flags, index, contacts, geometry, *,
         "wy": float(np.asarray(contacts.wheel_y)[index]) * 1e3,
         "ry": float(np.asarray(contacts.rail_y)[index]) * 1e3,
         "tip": flange_tip(geometry) * 1e3,
+        "steep": flange_steepest(geometry) * 1e3,
     }
     messages = [_TEXT[name].format(**values) for name in FLAGS[:-1] if flags[name][index]]
     if flags["penetration_without_contact"][index]:

@@ -50,6 +50,15 @@ def _safe_sqrt(u):
     return jnp.where(positive, jnp.sqrt(jnp.where(positive, u, 1.0)), 0.0)
 
 
+def _safe_hypot(x, y):
+    """sqrt(x^2 + y^2) without overflow for any finite x, y; gradient 0 at the origin."""
+    m = jnp.maximum(jnp.abs(x), jnp.abs(y))
+    nonzero = m > 0.0
+    m_s = jnp.where(nonzero, m, 1.0)
+    u = jnp.where(nonzero, (x / m_s) ** 2 + (y / m_s) ** 2, 1.0)  # >= 1 where used
+    return jnp.where(nonzero, m_s * jnp.sqrt(u), 0.0)
+
+
 def _safe_ratio(num, den, default):
     nonzero = den != 0.0
     return jnp.where(nonzero, num / jnp.where(nonzero, den, 1.0), default)
@@ -115,7 +124,7 @@ class Polach(eqx.Module):
             s_yc = jnp.where(jnp.abs(eta_spin) > jnp.abs(eta), eta_spin, eta)
         else:
             s_yc = eta
-        return s_yc, _safe_sqrt(xi**2 + s_yc**2)
+        return s_yc, _safe_hypot(xi, s_yc)
 
     def friction_coefficient(self, mu, total_creepage, speed=None):
         """Friction coefficient used: mu, or mu0 [(1 - A) exp(-B s_C V) + A] when falling."""
