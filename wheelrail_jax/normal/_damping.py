@@ -141,7 +141,7 @@ def lankarani_nikravesh_factor(delta_dot, delta_dot_max, restitution):
     - `delta_dot`: penetration rate [m/s], positive when approaching, shape `(...)`.
     - `delta_dot_max`: reference velocity [m/s] >= 0 (the largest approach velocity of the
       contact, see `reference_velocity`), shape `(...)`.
-    - `restitution`: coefficient of restitution e in [0, 1] [-].
+    - `restitution`: coefficient of restitution e [-], in [0, 1].
 
     **Returns:** the factor [-], shape `(...)`. Where `delta_dot_max` is 0 (no approach
     recorded) the ratio is taken as 0 and the factor is 1, with finite gradients. The factor

@@ -149,7 +149,7 @@ def kalker_coefficients(a_over_b, poisson_ratio):
 
     - `a_over_b`: semi-axis ratio a/b > 0 [-], a along the rolling direction x, b lateral;
       shape `(...)`. Values outside [0.1, 10] use Kalker's asymptotes.
-    - `poisson_ratio`: nu in [0, 0.5] [-], broadcastable to `a_over_b`.
+    - `poisson_ratio`: nu [-], in [0, 0.5], broadcastable to `a_over_b`.
 
     **Returns:** a tuple `(c11, c22, c23, c33)` [-], each of the broadcast shape. They enter
     Kalker's linear theory as `Fx = -G c^2 c11 xi`, `Fy = -G c^2 (c22 eta + c c23 phi)`,
