@@ -22,7 +22,8 @@ import sys
 from ._output import FloatFriendlyParser, handle_signals
 
 # Subcommand modules, imported lazily so that `wheelrail --help` stays fast.
-_SUBCOMMANDS = ("geometry", "creep", "static", "simulate", "tables", "demo")
+_SUBCOMMANDS = ("geometry", "creep", "static", "simulate", "tables", "demo", "calibrate",
+                "sweep")
 
 
 def build_parser() -> FloatFriendlyParser:
