@@ -70,3 +70,26 @@ def test_table_and_errors(capsys):
                 ["--gauge", "1435"]):
         assert main(["geometry", *bad]) == 2
         assert "error" in capsys.readouterr().err
+
+
+def test_large_shifts_are_flagged(output, capsys):
+    """Shifts of 20-45 mm stand the wheel on its flange tip (S1002/UIC60 1:40): every such
+    contact carries a warning, and a positive penetration beside in_contact = false says why.
+    41 shifts, as in the fixture, so the compiled search is reused."""
+    rc = main(["geometry", "--rail-cant", "0.025", "--shift-min", "0.005", "--shift-max",
+               "0.045", "--shift-step", "0.001", "--json"])
+    assert rc == 0
+    rows = json.loads(capsys.readouterr().out)["contacts"]
+    left_flange = {round(r["shift_m"] * 1e3): r for r in rows
+                   if r["side"] == "left" and r["zone"] == "flange"}
+    for shift in range(20, 46):
+        r = left_flange[shift]
+        assert r["in_contact"] and r["converged"] if "converged" in r else r["in_contact"]
+        assert any("flange tip" in w and "derailment" in w for w in r["warnings"]), shift
+    for r in rows:
+        if r["penetration_m"] > 0 and not r["in_contact"]:
+            assert any("not counted as a contact" in w for w in r["warnings"]), r
+    # The fixture's centred wheelset has plausible contacts only.
+    data, _ = output
+    centre = [r for r in data["contacts"] if abs(r["shift_m"]) < 1e-12]
+    assert all(r["warnings"] == [] for r in centre)
