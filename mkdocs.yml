@@ -17,6 +17,8 @@ nav:
       - wheelrail tables: cli/tables.md
       - wheelrail demo: cli/demo.md
       - wheelrail simulate: cli/simulate.md
+      - wheelrail calibrate: cli/calibrate.md
+      - wheelrail sweep: cli/sweep.md
   - How-to:
       - Add a profile: howto/profile.md
       - Add a track: howto/track.md
