@@ -15,6 +15,7 @@ and exit status 2; Ctrl-C gives a one-line message and exit status 130 (SIGTERM:
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import math
 import sys
@@ -43,9 +44,19 @@ def build_parser() -> FloatFriendlyParser:
             raise
         module.register(sub)
     for command in sub.choices.values():
-        command.add_argument("--no-cache", action="store_true",
-                             help="do not use the persistent JAX compilation cache")
+        _add_no_cache(command)
     return parser
+
+
+def _add_no_cache(parser) -> None:
+    """`--no-cache` on every leaf command (`tables generate`, not `tables`)."""
+    nested = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not nested:
+        parser.add_argument("--no-cache", action="store_true",
+                            help="do not use the persistent JAX compilation cache")
+    for action in nested:
+        for child in action.choices.values():
+            _add_no_cache(child)
 
 
 def check_finite_options(args) -> None:
