@@ -40,6 +40,8 @@ nav:
       - materials, compilation, diagnostics: api/misc.md
       - simulate: api/simulate.md
       - multibody: api/multibody.md
+      - calibrate: api/calibrate.md
+      - sweep: api/sweep.md
 hooks:
   - docs/_hooks.py
 plugins:
