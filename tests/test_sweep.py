@@ -48,7 +48,12 @@ def _numbers(table_path):
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
-    """The study run in this process on one device."""
+    """The study run in this process on one device. A persistent compilation cache (when
+    none is on yet) lets the Dask workers read this process's programs."""
+    import jax
+
+    if not jax.config.jax_compilation_cache_dir:
+        wheelrail_jax.enable_compilation_cache(tmp_path_factory.mktemp("jax-cache"))
     path = tmp_path_factory.mktemp("sweep") / "study.toml"
     path.write_text(STUDY)
     summary = run_sweep(load_study(path), path.parent / "out", progress=False)

@@ -42,6 +42,8 @@ def levenberg_marquardt(
     **Returns:** an `optax.GradientTransformationExtraArgs` whose `update(grads, state,
     params, *, residuals, jacobian)` needs the residual vector r (m,) and its Jacobian
     (m, n) at `params` (n,). `state.accepted` tells whether the point `params` was kept.
+    The accept/reject choice is a Python branch: call `update` eagerly (as `calibrate`
+    does), not under `jax.jit`.
     """
 
     def init(params):

@@ -10,7 +10,7 @@ compiled program). `run_batch(group, cases, devices)` returns one metrics dict p
 normal force): penetration, normal force, patch length and width, area, maximum pressure,
 creep forces; the solved height and roll.
 
-A simulation case type (scenario + overrides -> metrics) plugs in by the same interface.
+`"simulate"` (scenario + overrides -> metrics, `sweep._simulate`) uses the same interface.
 """
 
 from __future__ import annotations
@@ -160,11 +160,16 @@ def _static_setup(group_items):
     return model, geometry, track
 
 
-CASE_TYPES = {"static": StaticCase()}
+CASE_TYPES = ("static", "simulate")
 
 
+@functools.cache
 def case_type(name: str) -> CaseType:
-    """The registered case type `name` (ValueError naming the known ones otherwise)."""
-    if name not in CASE_TYPES:
-        raise ValueError(f"unknown case type {name!r}; known: {sorted(CASE_TYPES)}")
-    return CASE_TYPES[name]
+    """The case type `name` of `CASE_TYPES` (ValueError naming the known ones otherwise)."""
+    if name == "static":
+        return StaticCase()
+    if name == "simulate":
+        from ._simulate import SimulateCase
+
+        return SimulateCase()
+    raise ValueError(f"unknown case type {name!r}; known: {list(CASE_TYPES)}")

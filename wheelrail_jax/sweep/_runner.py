@@ -18,7 +18,8 @@ Where the batches run (`workers`, `scheduler`):
 
 - `workers=0`: in this process, every batch vmapped and sharded over `jax.devices()`;
 - `workers=N` (N >= 1): an embedded Dask `LocalCluster` of N worker processes (one thread
-  each; every worker shards its batches over its own devices);
+  each; every worker shards its batches over its own devices; with this process's
+  persistent compilation cache on, the workers use the same folder);
 - `scheduler="tcp://host:8786"`: an existing Dask cluster, started for example with
   `dask scheduler` on one machine and `dask worker tcp://host:8786 --nthreads 1` on each
   machine (the workers need this package installed).
@@ -52,11 +53,18 @@ class SweepSummary:
     records: list
 
 
-def run_batch_task(type_name: str, group: dict, cases: list, size: int) -> list:
+def run_batch_task(type_name: str, group: dict, cases: list, size: int,
+                   cache_dir: str | None = None) -> list:
     """Run one batch (on any process): records `{status, error, wall_time_s, batch_size,
-    devices, metrics}` per case, in order. Importable by Dask workers."""
+    devices, metrics}` per case, in order. Importable by Dask workers. `cache_dir`: the
+    submitting process's persistent compilation cache folder, switched on in a worker that
+    has none, so that workers read the programs compiled before them."""
     import jax
 
+    if cache_dir and not jax.config.jax_compilation_cache_dir:
+        from ..compilation import enable_compilation_cache
+
+        enable_compilation_cache(cache_dir)
     kind = case_type(type_name)
     devices = jax.devices()
     t0 = time.perf_counter()
@@ -181,11 +189,15 @@ def _run_dask(study, batches, store, workers, scheduler):
         client = Client(cluster)
     else:
         client = Client(scheduler)
+    import jax
+
+    cache_dir = jax.config.jax_compilation_cache_dir
     try:
         futures = {}
         for group, members in batches:
             fut = client.submit(run_batch_task, study.case_type, group,
-                                [p for _, p in members], study.batch_size, pure=False)
+                                [p for _, p in members], study.batch_size, cache_dir,
+                                pure=False)
             futures[fut] = members
         for fut in as_completed(futures):
             store(futures[fut], fut.result())
@@ -205,7 +217,9 @@ def write_table(study: Study, records: dict, out_dir) -> pathlib.Path:
     out = pathlib.Path(out_dir)
     kind = case_type(study.case_type)
     rows = [records[k] for k in study.keys if k in records]
-    metric_names = list(dict.fromkeys(m for r in rows for m in r["metrics"]))
+    # histories (`series_*`) stay in the case records
+    metric_names = list(dict.fromkeys(m for r in rows for m in r["metrics"]
+                                      if not m.startswith("series_")))
     columns = {name: [r.get(name) for r in rows]
                for name in ("key", "status", "error", "wall_time_s", "batch_size", "devices")}
     for name in kind.parameters:
