@@ -149,17 +149,19 @@ def _core_available():
     return True
 
 
+@pytest.mark.slow  # compiles the Hertzian wheelset: 5 min of compilation on a loaded 2-core CPU
 @pytest.mark.skipif(not _core_available(), reason="the simulation core is not built yet")
-def test_end_to_end_short_wheelset_run(tmp_path, capsys):
-    """A 0.02 s Hertzian wheelset run through the command: the columns of issue 9, the
-    summary's keys, strict JSON, and plots."""
+@pytest.mark.parametrize("method", ["hertz", "nonhertz"])
+def test_end_to_end_short_wheelset_run(tmp_path, capsys, method):
+    """A 0.02 s wheelset run through the command: the columns of issue 9, the summary's
+    keys, strict JSON, and plots."""
     out = tmp_path / "run"
     code = main(["simulate", "--scenario", "wheelset_tangent", "--duration", "0.02",
-                 "--method", "hertz", "--output-rate", "200", "--plot", "--out", str(out)])
+                 "--method", method, "--output-rate", "200", "--plot", "--out", str(out)])
     assert code == 0, capsys.readouterr()
     header = (out / "results.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "time_s" and len(header) == len(set(header))
-    assert set(header) == set(issue9_columns(1, nonhertz=False))
+    assert set(header) == set(issue9_columns(1, nonhertz=method == "nonhertz"))
     columns, summary = sim.read_results(out)
     np.testing.assert_allclose(columns["time_s"], np.arange(5) * 0.005, atol=1e-12)
     assert all(np.all(np.isfinite(v)) for v in columns.values())
@@ -170,12 +172,12 @@ def test_end_to_end_short_wheelset_run(tmp_path, capsys):
     for key in ("status", "wall_s", "compile_s", "simulated_s", "steps_accepted",
                 "steps_rejected", "rhs_evaluations", "real_time_factor", "method", "scenario"):
         assert key in summary, key
-    assert summary["status"] == "completed" and summary["method"] == "hertz"
+    assert summary["status"] == "completed" and summary["method"] == method
     assert summary["simulated_s"] == pytest.approx(0.02)
     scenario = summary["scenario"]
     assert scenario["total_mass_kg"] == pytest.approx(1109.0)  # ML95 wheelset, Tab. 4
     assert scenario["speed_m_s"] == 10.0 and scenario["gravity_m_s2"] == 9.81
-    assert list(out.glob("*.png"))
+    assert (out / "normal_force_ws1_left_tread.png").is_file()
 
 
 @settings(max_examples=40, deadline=None,
