@@ -54,9 +54,24 @@ _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in nam
 _SUBPACKAGES = ("rolling", "tables")
 
 
+def _load_all() -> None:
+    """Import every module of the user API (what `import wheelrail_jax` did before the
+    exports became lazy). Run before tracing code that imports library modules inside a
+    jitted function: a module with JAX constants first imported under a trace leaks
+    tracers. The first attribute access of the package calls it."""
+    import importlib
+
+    for module in _EXPORTS:
+        importlib.import_module(f".{module}", __name__)
+    for module in _SUBPACKAGES:
+        importlib.import_module(f".{module}", __name__)
+
+
 def __getattr__(name):
     import importlib
 
+    if name in _MODULE_OF or name in _SUBPACKAGES:
+        _load_all()
     if name in _MODULE_OF:
         value = getattr(importlib.import_module(f".{_MODULE_OF[name]}", __name__), name)
     elif name in _SUBPACKAGES:

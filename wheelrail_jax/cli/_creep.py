@@ -153,6 +153,9 @@ def _lazy_jit(function):
         if "f" not in compiled:
             import jax
 
+            from .. import _load_all
+
+            _load_all()  # no library module may be imported for the first time under jit
             compiled["f"] = jax.jit(function)
         return compiled["f"](*args)
 

@@ -46,6 +46,9 @@ def _evaluate_fastsim(columns):
     import jax.numpy as jnp
 
     if "fastsim" not in _COMPILED:
+        from .. import _load_all
+
+        _load_all()  # _fastsim_one imports inside the trace
         _COMPILED["fastsim"] = jax.jit(jax.vmap(_fastsim_one))
     args = [jnp.asarray(columns[k]) for k in _SDEC_KEYS + ("poisson_ratio",)]
     out = np.asarray(_COMPILED["fastsim"](*args))
