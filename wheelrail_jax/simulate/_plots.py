@@ -53,6 +53,11 @@ def _outer_side(columns, summary, ws: int) -> str:
     return "right" if loads["right"] > loads["left"] else "left"
 
 
+def _outer_word(summary) -> str:
+    radius = _scenario(summary).get("curve_radius_m")
+    return "outer" if isinstance(radius, (int, float)) and radius != 0 else "flanging"
+
+
 def _in_contact(columns, stem: str, values: np.ndarray) -> np.ndarray:
     """`values` where the contact `stem` is closed, NaN elsewhere (gaps in the line)."""
     normal = columns.get(f"{stem}_N_N")
@@ -89,6 +94,13 @@ def _title(summary, text: str) -> str:
     return f"{text}\n{extra}" if extra else text
 
 
+def _time_axis(ax, t: np.ndarray) -> None:
+    """Label the time axis and span the whole run, in contact or not."""
+    ax.set_xlabel("time [s]")
+    if t.size > 1:
+        ax.set_xlim(t[0], t[-1])
+
+
 def _save(fig, path: pathlib.Path, written: list) -> None:
     for ax in fig.axes:
         ax.title.set_fontsize("medium")
@@ -116,7 +128,7 @@ def _plot_tread_normal(columns, summary, out, written, wheelsets) -> None:
     if static is not None:
         ax.axhline(static * 1e-3, color="k", ls="--", lw=0.8,
                    label=f"static m g / (2 x {len(wheelsets)}) = {static * 1e-3:.2f} kN")
-    ax.set_xlabel("time [s]")
+    _time_axis(ax, columns["time_s"])
     ax.set_ylabel("normal force [kN]")
     ax.set_title(_title(summary, "Normal force, left tread of the leading wheelset "
                                  "(Fig. 16/17 type)"))
@@ -131,7 +143,7 @@ def _plot_lateral(columns, summary, out, written) -> None:
     _curve_span(ax, columns, summary)
     ax.plot(columns["time_s"], columns["ws1_y_m"] * 1e3, lw=0.8, label="ws1")
     ax.axhline(0.0, color="k", lw=0.5)
-    ax.set_xlabel("time [s]")
+    _time_axis(ax, columns["time_s"])
     ax.set_ylabel("lateral displacement y [mm] (+ left)")
     ax.set_title(_title(summary, "Lateral motion of the leading wheelset (Fig. 18 type)"))
     _save(fig, out / "lateral_ws1.png", written)
@@ -171,18 +183,18 @@ def _plot_contact_points(columns, summary, out, written, side) -> None:
         u = columns[f"{stem}_wheel_u_m"][columns[f"{stem}_N_N"] > 0]
         if u.size:
             ax_p.plot(u * 1e3, height(u) * 1e3, "o", ms=3, color=colour,
-                      alpha=0.5, label=f"{zone} contact points ({u.size} samples, "
+                      alpha=0.5, label=f"{zone} contact points (n = {u.size}, "
                                        f"u_w {u.min() * 1e3:.1f} to {u.max() * 1e3:.1f} mm)")
         ax_t.plot(t, _in_contact(columns, stem, columns[f"{stem}_wheel_u_m"]) * 1e3, lw=0.8,
-                  color=colour, label=zone)
+                  marker=".", ms=2, color=colour, label=zone)
     ax_p.invert_yaxis()
     ax_p.set_xlabel("wheel profile coordinate u_w [mm] (field side +)")
     ax_p.set_ylabel("z [mm] (down +)")
     ax_p.legend(loc="best", fontsize="small")
-    ax_p.set_title(_title(summary, f"Contact points, {side} (outer) wheel of the leading "
-                                   "wheelset (Fig. 19 type)"))
+    ax_p.set_title(_title(summary, f"Contact points, {side} ({_outer_word(summary)}) wheel of "
+                                   "the leading wheelset (Fig. 19 type)"))
     _curve_span(ax_t, columns, summary)
-    ax_t.set_xlabel("time [s]")
+    _time_axis(ax_t, t)
     ax_t.set_ylabel("contact point u_w [mm]")
     ax_t.legend(loc="best", fontsize="small")
     _save(fig, out / f"contact_points_ws1_{side}.png", written)
@@ -198,7 +210,7 @@ def _plot_flange_normal(columns, summary, out, written, wheelsets) -> None:
     for ws, side in lines:
         ax.plot(columns["time_s"], columns[f"ws{ws}_{side}_flange_N_N"] * 1e-3, lw=0.8,
                 label=f"ws{ws} {side} flange")
-    ax.set_xlabel("time [s]")
+    _time_axis(ax, columns["time_s"])
     ax.set_ylabel("flange normal force [kN]")
     ax.set_title(_title(summary, "Flange normal force, outer wheel of the leading "
                                  "wheelset(s) (Fig. 20 type)"))
@@ -217,10 +229,10 @@ def _plot_kbtnh(columns, summary, out, written, side, wheelsets) -> None:
         _curve_span(ax, columns, summary)
         for stem in stems:
             ax.plot(columns["time_s"], _in_contact(columns, stem, columns[f"{stem}_{name}"]),
-                    lw=0.8, label=stem.replace("_", " "))
+                    lw=0.8, marker=".", ms=2, label=stem.replace("_", " "))
         ax.set_ylabel(label)
     axes[0].legend(loc="best", fontsize="small")
-    axes[-1].set_xlabel("time [s]")
+    _time_axis(axes[-1], columns["time_s"])
     axes[0].set_title(_title(summary, "KBTNH inputs at the outer flange (Fig. 21 type)"))
     _save(fig, out / f"kbtnh_inputs_ws1_{side}_flange.png", written)
 
