@@ -6,9 +6,14 @@
 2. Runs `wheelrail creep --model polach` on them under `/usr/bin/time -v` and reports the
    wall time, rows/s (total and after the first chunk's compilation) and the maximum
    resident memory.
-3. Runs it again, sends SIGTERM after `--kill-after` seconds (as `timeout` does) and checks
-   that the finished rows are kept in `<output>.partial`, every line valid JSON, exit 143,
-   and that `<output>` itself was not written; then the same with SIGKILL (`kill -9`).
+3. Runs it again and sends SIGINT (Ctrl-C), SIGTERM (as `timeout` does) and SIGKILL
+   (`kill -9`) after each of the `--kill-after` times [s, from the start of the process],
+   and checks that the finished rows are kept in `<output>.partial`, every line valid JSON
+   (exit 130, 143), and that `<output>` itself was not written.
+
+`--pythonpath DIR` runs another source tree of the package (e.g. an older commit exported
+with `git archive`) for a before/after comparison on the same machine; `--skip-kill` only
+measures.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 WHEELRAIL = [sys.executable, "-m", "wheelrail_jax"]
+ENV = dict(os.environ)
 
 
 def write_cases(path: pathlib.Path, rows: int, seed: int = 0) -> None:
@@ -55,7 +61,7 @@ def timed_run(cases, output):
     cmd = ["/usr/bin/time", "-v", *WHEELRAIL, "creep", "--model", "polach", "--input",
            str(cases), "--output", str(output)]
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=ENV)
     wall = time.perf_counter() - t0
     rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr).group(1))
     return proc.returncode, wall, rss / 1024.0, proc.stderr
@@ -78,7 +84,7 @@ def interrupted_run(cases, output, after, sig):
         stale.unlink(missing_ok=True)
     proc = subprocess.Popen([*WHEELRAIL, "creep", "--model", "polach", "--input", str(cases),
                              "--output", str(output)], cwd=ROOT, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, env=ENV)
     time.sleep(after)
     proc.send_signal(sig)
     _, err = proc.communicate()
@@ -90,8 +96,12 @@ def interrupted_run(cases, output, after, sig):
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--rows", type=int, default=1_000_000)
-    parser.add_argument("--kill-after", type=float, default=5.0)
+    parser.add_argument("--kill-after", type=float, nargs="+", default=[5.0])
+    parser.add_argument("--pythonpath", default=None)
+    parser.add_argument("--skip-kill", action="store_true")
     args = parser.parse_args()
+    if args.pythonpath:
+        ENV["PYTHONPATH"] = args.pythonpath
     with tempfile.TemporaryDirectory() as folder:
         folder = pathlib.Path(folder)
         cases, output = folder / "cases.jsonl", folder / "results.jsonl"
@@ -103,17 +113,18 @@ def main() -> None:
         small = folder / "small.jsonl"
         small.write_text("".join(cases.open().readline() for _ in range(1)))
         subprocess.run([*WHEELRAIL, "creep", "--input", str(small), "--output",
-                        str(folder / "small_out.jsonl")], cwd=ROOT, check=True)
+                        str(folder / "small_out.jsonl")], cwd=ROOT, check=True, env=ENV)
         code, wall, rss, _ = timed_run(cases, output)
         good, bad = count_valid_lines(output)
         print(f"full run: exit {code}, {wall:.1f} s wall, {args.rows / wall:,.0f} rows/s, "
               f"max RSS {rss:.0f} MB, {good} result rows, {bad} invalid lines")
-        for sig in (signal.SIGTERM, signal.SIGKILL):
-            code, good, bad, complete, message = interrupted_run(cases, output,
-                                                                 args.kill_after, sig)
-            print(f"{sig.name} after {args.kill_after:.0f} s: exit {code}, {good} finished rows "
-                  f"in results.jsonl.partial, {bad} invalid lines, results.jsonl written: "
-                  f"{complete}; {message}")
+        for after in [] if args.skip_kill else args.kill_after:
+            for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+                code, good, bad, complete, message = interrupted_run(cases, output, after,
+                                                                     sig)
+                print(f"{sig.name} after {after:g} s: exit {code}, {good} finished rows in "
+                      f"results.jsonl.partial, {bad} invalid lines, results.jsonl written: "
+                      f"{complete}; {message}")
 
 
 if __name__ == "__main__":

@@ -158,6 +158,11 @@ class Terminated(KeyboardInterrupt):
     exit_status = 143
 
 
+# Set by the SIGTERM handler: an exception raised inside a finaliser or a callback is
+# swallowed by Python, so `RowStream.write` raises again at the next batch.
+_TERMINATION_REQUESTED: list[int] = []
+
+
 @contextlib.contextmanager
 def handle_signals():
     """Within the block SIGTERM raises `Terminated` (a `KeyboardInterrupt`), so that the
@@ -167,16 +172,19 @@ def handle_signals():
         previous = signal.getsignal(signal.SIGTERM)
 
         def raise_terminated(signum, frame):
+            _TERMINATION_REQUESTED.append(signum)
             raise Terminated()
 
         signal.signal(signal.SIGTERM, raise_terminated)
     except ValueError:  # not the main thread
         yield
         return
+    _TERMINATION_REQUESTED.clear()
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+        _TERMINATION_REQUESTED.clear()
 
 
 def report_errors(command: str, messages, limit: int = 20) -> None:
@@ -244,6 +252,8 @@ class RowStream:
 
     def write(self, rows) -> None:
         """Write a batch of row dicts and flush it to the file."""
+        if _TERMINATION_REQUESTED:
+            raise Terminated()
         rows = list(rows)
         if not rows:
             return
