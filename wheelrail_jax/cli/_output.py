@@ -283,6 +283,9 @@ class RowStream:
 
 
 def _csv_cells(row: dict) -> dict:
+    if any(isinstance(v, (list, tuple)) for v in row.values()):  # e.g. warnings
+        row = {k: "; ".join(map(str, v)) if isinstance(v, (list, tuple)) else v
+               for k, v in row.items()}
     bad = [k for k, v in row.items() if isinstance(v, float) and not math.isfinite(v)]
     if not bad:
         return row
