@@ -177,3 +177,33 @@ def test_interrupted_sweep_resumes_and_failures_are_recorded(reference, tmp_path
     # a third run has nothing left to do
     assert main(args) == 0
     assert json.loads(capsys.readouterr().out)["computed"] == 0
+
+
+def test_fig15_ratios_follow_eq58():
+    """Eq. 58 on hand-made records: errors 0.1 and 0.4 (N per unit time) against the
+    reference give error ratios 0.25 and 1; time ratios against the fastest run."""
+    from wheelrail_jax.sweep import fig15_table
+
+    t = np.linspace(0.0, 2.0, 21).tolist()
+
+    def rec(key, method, ds, dth, wall, offset):
+        params = {"scenario": "bogie_tangent", "contact.method": method,
+                  "contact.restitution": 1.0}
+        if method == "nonhertz":
+            params.update({"contact.ds_m": ds, "contact.dtheta_deg": dth})
+        return {"key": key, "status": "ok", "params": params,
+                "metrics": {"sim_wall_s": wall, "series_time_s": t,
+                            "series_left_leading_N_N": [1e4 + offset] * len(t)}}
+
+    rows = fig15_table([rec("h", "hertz", None, None, 2.0, 50.0),
+                        rec("r", "nonhertz", 1e-4, 2.5, 16.0, 0.0),
+                        rec("a", "nonhertz", 2e-4, 5.0, 8.0, 100.0),
+                        rec("b", "nonhertz", 3e-4, 5.0, 6.0, -400.0)])
+    by = {(r["method"], r["ds_mm"], r["dtheta_deg"]): r for r in rows}
+    assert by[("hertz", None, None)]["t_ratio"] == 1.0
+    assert by[("hertz", None, None)]["error_ratio"] is None
+    assert by[("nonhertz", 0.1, 2.5)]["error_ratio"] == 0.0
+    assert by[("nonhertz", 0.2, 5.0)]["error_ratio"] == pytest.approx(0.25)
+    assert by[("nonhertz", 0.3, 5.0)]["error_ratio"] == pytest.approx(1.0)
+    assert by[("nonhertz", 0.1, 2.5)]["t_ratio"] == pytest.approx(8.0)
+    assert by[("nonhertz", 0.2, 5.0)]["paper_t_ratio"] == 3.870  # e = 1 column
