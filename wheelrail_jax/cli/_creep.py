@@ -21,8 +21,9 @@ finished rows in `<output>.partial`.
 
 `MODELS` maps a name to a `CreepModel`: the required input keys, optional keys with
 defaults, and `evaluate(columns) -> outputs`, a vectorised function of 1-D float arrays (one
-entry per case) returning 1-D arrays, at least `fx_N`, `fy_N`, `mz_Nm` (listed in `outputs`, the CSV
-columns). All valid lines are evaluated in one call per chunk, padded to a few fixed sizes so that jit compiles rarely.
+entry per case) returning 1-D arrays, at least `fx_N`, `fy_N`, `mz_Nm` (listed in
+`outputs`, the CSV columns). All valid lines are evaluated in one call per chunk, padded
+to a few fixed sizes so that jit compiles rarely.
 The optional module `wheelrail_jax.cli._creep_rolling` may define its own `MODELS` dict
 (values `CreepModel` or mappings of its fields); it is merged when the command is built.
 Value checks for the common keys are in `KEY_CHECKS`; a model may add its own (`checks`).
