@@ -79,15 +79,29 @@ def test_row_stream_renames_only_when_complete(tmp_path, capsys):
     assert "interrupted; 2 finished rows kept in" in err and "incomplete" in err
 
 
-def test_sigterm_raises_terminated_inside_handle_signals():
+def test_sigterm_stops_a_stream_at_its_next_batch(tmp_path, capsys):
     before = signal.getsignal(signal.SIGTERM)
+    out = tmp_path / "r.jsonl"
     with pytest.raises(Terminated) as caught:
         with handle_signals():
-            os.kill(os.getpid(), signal.SIGTERM)
-            for _ in range(1000):  # the handler runs between bytecodes
-                pass
+            with RowStream(out, "jsonl", command="creep") as stream:
+                stream.write([{"line": 1}])
+                os.kill(os.getpid(), signal.SIGTERM)
+                for _ in range(1000):  # the handler runs between bytecodes
+                    pass
+                stream.write([{"line": 2}])
     assert caught.value.exit_status == 143
     assert signal.getsignal(signal.SIGTERM) is before
+    assert (tmp_path / "r.jsonl.partial").read_text() == '{"line": 1}\n' and not out.exists()
+    assert "1 finished rows kept" in capsys.readouterr().err
+
+
+def test_sigterm_outside_a_stream_terminates_at_once():
+    code = ("import os, signal, time\nfrom wheelrail_jax.cli._output import handle_signals\n"
+            "with handle_signals():\n    os.kill(os.getpid(), signal.SIGTERM)\n"
+            "    time.sleep(5)\nprint('not reached')\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == -signal.SIGTERM and "not reached" not in result.stdout
 
 
 @pytest.mark.parametrize("text", ["-1.9e-10", "-0.000745", "-.5", "-1.", "-1E+3", "-2e5",

@@ -15,10 +15,11 @@ Reuse these in new subcommands (e.g. `wheelrail simulate`):
   normally: after Ctrl-C, SIGTERM, an error or a `kill -9`, the finished rows are kept in
   `<path>.partial`, whose name marks them incomplete (the message says so), and `path` is
   never a truncated file. `rows_written` counts the rows.
-- `Terminated`: the `KeyboardInterrupt` raised on SIGTERM inside `handle_signals()`;
-  `cli.main` turns both into a one-line message and exit status 130 (SIGINT) or 143
-  (SIGTERM). A long loop needs nothing more than running inside `RowStream` (or saving its
-  own chunks atomically, as `tables generate` does).
+- `Terminated`: the `KeyboardInterrupt` that `RowStream.write` raises after a SIGTERM
+  inside `handle_signals()` (at the next batch; outside a stream SIGTERM terminates at
+  once); `cli.main` turns Ctrl-C and it into a one-line message and exit status 130
+  (SIGINT) or 143 (SIGTERM). A long loop needs nothing more than running inside
+  `RowStream` (or saving its own chunks atomically, as `tables generate` does).
 - `report_errors(command, messages, limit=20)`: per-row errors on stderr, at most `limit`.
 - `FloatFriendlyParser`: `argparse.ArgumentParser` that takes any number a program prints
   (`-1.9e-10`, `-.5`, `-inf`) as an option's value rather than as an option name.
@@ -158,24 +159,30 @@ class Terminated(KeyboardInterrupt):
     exit_status = 143
 
 
-# Set by the SIGTERM handler: an exception raised inside a finaliser or a callback is
-# swallowed by Python, so `RowStream.write` raises again at the next batch.
+# Set by the SIGTERM handler while a `RowStream` is open; its next `write` raises
+# `Terminated` (an exception raised from the handler itself could land inside JAX's C++
+# code or a finaliser, where it crashes or is swallowed).
 _TERMINATION_REQUESTED: list[int] = []
+_OPEN_STREAMS: list["RowStream"] = []
 
 
 @contextlib.contextmanager
 def handle_signals():
-    """Within the block SIGTERM raises `Terminated` (a `KeyboardInterrupt`), so that the
-    clean-up of `RowStream` and the exit message also run under `timeout` or `kill`.
+    """Within the block SIGTERM stops a `RowStream` at its next batch with `Terminated` (a
+    `KeyboardInterrupt`), so that its clean-up and the exit message also run under
+    `timeout` or `kill`; outside a stream SIGTERM terminates at once, as by default.
     Only installed in the main thread."""
     try:
         previous = signal.getsignal(signal.SIGTERM)
 
-        def raise_terminated(signum, frame):
-            _TERMINATION_REQUESTED.append(signum)
-            raise Terminated()
+        def request_termination(signum, frame):
+            if _OPEN_STREAMS:
+                _TERMINATION_REQUESTED.append(signum)
+                return
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+            os.kill(os.getpid(), signal.SIGTERM)
 
-        signal.signal(signal.SIGTERM, raise_terminated)
+        signal.signal(signal.SIGTERM, request_termination)
     except ValueError:  # not the main thread
         yield
         return
@@ -234,6 +241,7 @@ class RowStream:
             self._stream = sys.stdout
         else:
             self._stream = open(self.partial_path, "w", encoding="utf-8", newline="")
+        _OPEN_STREAMS.append(self)
         return self
 
     def _csv_writer(self, rows):
@@ -267,6 +275,8 @@ class RowStream:
         self.rows_written += len(rows)
 
     def __exit__(self, kind, error, traceback) -> bool:
+        if self in _OPEN_STREAMS:
+            _OPEN_STREAMS.remove(self)
         if self._stream is not sys.stdout:
             self._stream.close()
             if kind is None:
