@@ -11,7 +11,7 @@
    and checks that the finished rows are kept in `<output>.partial`, every line valid JSON
    (exit 130, 143), and that `<output>` itself was not written.
 
-`--pythonpath DIR` runs another source tree of the package (e.g. an older commit exported
+`--skip-full` runs only the interrupted runs. `--pythonpath DIR` runs another source tree of the package (e.g. an older commit exported
 with `git archive`) for a before/after comparison on the same machine; `--skip-kill` only
 measures.
 """
@@ -99,6 +99,7 @@ def main() -> None:
     parser.add_argument("--kill-after", type=float, nargs="+", default=[5.0])
     parser.add_argument("--pythonpath", default=None)
     parser.add_argument("--skip-kill", action="store_true")
+    parser.add_argument("--skip-full", action="store_true", help="only the interrupted runs")
     args = parser.parse_args()
     if args.pythonpath:
         ENV["PYTHONPATH"] = args.pythonpath
@@ -114,10 +115,11 @@ def main() -> None:
         small.write_text("".join(cases.open().readline() for _ in range(1)))
         subprocess.run([*WHEELRAIL, "creep", "--input", str(small), "--output",
                         str(folder / "small_out.jsonl")], cwd=ROOT, check=True, env=ENV)
-        code, wall, rss, _ = timed_run(cases, output)
-        good, bad = count_valid_lines(output)
-        print(f"full run: exit {code}, {wall:.1f} s wall, {args.rows / wall:,.0f} rows/s, "
-              f"max RSS {rss:.0f} MB, {good} result rows, {bad} invalid lines")
+        if not args.skip_full:
+            code, wall, rss, _ = timed_run(cases, output)
+            good, bad = count_valid_lines(output)
+            print(f"full run: exit {code}, {wall:.1f} s wall, {args.rows / wall:,.0f} rows/s, "
+                  f"max RSS {rss:.0f} MB, {good} result rows, {bad} invalid lines")
         for after in [] if args.skip_kill else args.kill_after:
             for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
                 code, good, bad, complete, message = interrupted_run(cases, output, after,

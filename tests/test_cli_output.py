@@ -96,6 +96,21 @@ def test_sigterm_stops_a_stream_at_its_next_batch(tmp_path, capsys):
     assert "1 finished rows kept" in capsys.readouterr().err
 
 
+def test_ctrl_c_stops_a_stream_at_its_next_batch(tmp_path):
+    out = tmp_path / "r.jsonl"
+    with pytest.raises(KeyboardInterrupt) as caught:
+        with handle_signals():
+            with RowStream(out, "jsonl") as stream:
+                stream.write([{"line": 1}])
+                os.kill(os.getpid(), signal.SIGINT)
+                for _ in range(1000):
+                    pass
+                stream.write([{"line": 2}])
+    assert not isinstance(caught.value, Terminated)
+    assert (tmp_path / "r.jsonl.partial").read_text() == '{"line": 1}\n'
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
 def test_sigterm_outside_a_stream_terminates_at_once():
     code = ("import os, signal, time\nfrom wheelrail_jax.cli._output import handle_signals\n"
             "with handle_signals():\n    os.kill(os.getpid(), signal.SIGTERM)\n"

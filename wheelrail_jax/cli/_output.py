@@ -16,8 +16,8 @@ Reuse these in new subcommands (e.g. `wheelrail simulate`):
   `<path>.partial`, whose name marks them incomplete (the message says so), and `path` is
   never a truncated file. `rows_written` counts the rows.
 - `Terminated`: the `KeyboardInterrupt` that `RowStream.write` raises after a SIGTERM
-  inside `handle_signals()` (at the next batch; outside a stream SIGTERM terminates at
-  once); `cli.main` turns Ctrl-C and it into a one-line message and exit status 130
+  inside `handle_signals()` (at the next batch, as for Ctrl-C; outside a stream both act
+  at once); `cli.main` turns Ctrl-C and it into a one-line message and exit status 130
   (SIGINT) or 143 (SIGTERM). A long loop needs nothing more than running inside
   `RowStream` (or saving its own chunks atomically, as `tables generate` does).
 - `report_errors(command, messages, limit=20)`: per-row errors on stderr, at most `limit`.
@@ -168,12 +168,14 @@ _OPEN_STREAMS: list["RowStream"] = []
 
 @contextlib.contextmanager
 def handle_signals():
-    """Within the block SIGTERM stops a `RowStream` at its next batch with `Terminated` (a
-    `KeyboardInterrupt`), so that its clean-up and the exit message also run under
-    `timeout` or `kill`; outside a stream SIGTERM terminates at once, as by default.
+    """Within the block Ctrl-C (SIGINT) and SIGTERM stop an open `RowStream` at its next
+    batch with `KeyboardInterrupt` or `Terminated`, so that its clean-up and the exit
+    message run (also under `timeout` or `kill`), and the exception never lands inside
+    JAX's C++ code or a finaliser, where Python swallows it or the process crashes.
+    Outside a stream they act at once, as by default; a second Ctrl-C too.
     Only installed in the main thread."""
     try:
-        previous = signal.getsignal(signal.SIGTERM)
+        previous = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
 
         def request_termination(signum, frame):
             if _OPEN_STREAMS:
@@ -182,7 +184,14 @@ def handle_signals():
             signal.signal(signal.SIGTERM, signal.SIG_DFL)
             os.kill(os.getpid(), signal.SIGTERM)
 
+        def request_interrupt(signum, frame):
+            if _OPEN_STREAMS and not _TERMINATION_REQUESTED:
+                _TERMINATION_REQUESTED.append(signum)  # a second Ctrl-C raises at once
+                return
+            signal.default_int_handler(signum, frame)
+
         signal.signal(signal.SIGTERM, request_termination)
+        signal.signal(signal.SIGINT, request_interrupt)
     except ValueError:  # not the main thread
         yield
         return
@@ -190,7 +199,8 @@ def handle_signals():
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGTERM, previous[0])
+        signal.signal(signal.SIGINT, previous[1])
         _TERMINATION_REQUESTED.clear()
 
 
@@ -261,6 +271,8 @@ class RowStream:
     def write(self, rows) -> None:
         """Write a batch of row dicts and flush it to the file."""
         if _TERMINATION_REQUESTED:
+            if _TERMINATION_REQUESTED[0] == signal.SIGINT:
+                raise KeyboardInterrupt
             raise Terminated()
         rows = list(rows)
         if not rows:
