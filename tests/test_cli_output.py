@@ -20,7 +20,6 @@ from wheelrail_jax.cli._output import (
     check_output_path,
     dumps_row,
     dumps_strict,
-    handle_signals,
 )
 
 
@@ -83,13 +82,12 @@ def test_sigterm_stops_a_stream_at_its_next_batch(tmp_path, capsys):
     before = signal.getsignal(signal.SIGTERM)
     out = tmp_path / "r.jsonl"
     with pytest.raises(Terminated) as caught:
-        with handle_signals():
-            with RowStream(out, "jsonl", command="creep") as stream:
-                stream.write([{"line": 1}])
-                os.kill(os.getpid(), signal.SIGTERM)
-                for _ in range(1000):  # the handler runs between bytecodes
-                    pass
-                stream.write([{"line": 2}])
+        with RowStream(out, "jsonl", command="creep") as stream:
+            stream.write([{"line": 1}])
+            os.kill(os.getpid(), signal.SIGTERM)
+            for _ in range(1000):  # the handler runs between bytecodes
+                pass
+            stream.write([{"line": 2}])
     assert caught.value.exit_status == 143
     assert signal.getsignal(signal.SIGTERM) is before
     assert (tmp_path / "r.jsonl.partial").read_text() == '{"line": 1}\n' and not out.exists()
@@ -99,22 +97,22 @@ def test_sigterm_stops_a_stream_at_its_next_batch(tmp_path, capsys):
 def test_ctrl_c_stops_a_stream_at_its_next_batch(tmp_path):
     out = tmp_path / "r.jsonl"
     with pytest.raises(KeyboardInterrupt) as caught:
-        with handle_signals():
-            with RowStream(out, "jsonl") as stream:
-                stream.write([{"line": 1}])
-                os.kill(os.getpid(), signal.SIGINT)
-                for _ in range(1000):
-                    pass
-                stream.write([{"line": 2}])
+        with RowStream(out, "jsonl") as stream:
+            stream.write([{"line": 1}])
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(1000):
+                pass
+            stream.write([{"line": 2}])
     assert not isinstance(caught.value, Terminated)
     assert (tmp_path / "r.jsonl.partial").read_text() == '{"line": 1}\n'
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
-def test_sigterm_outside_a_stream_terminates_at_once():
-    code = ("import os, signal, time\nfrom wheelrail_jax.cli._output import handle_signals\n"
-            "with handle_signals():\n    os.kill(os.getpid(), signal.SIGTERM)\n"
-            "    time.sleep(5)\nprint('not reached')\n")
+def test_sigterm_outside_a_stream_terminates_at_once(tmp_path):
+    code = ("import os, signal, time\nfrom wheelrail_jax.cli._output import RowStream\n"
+            f"with RowStream({str(tmp_path / 'o.jsonl')!r}, 'jsonl') as out:\n"
+            "    out.write([{'line': 1}])\n"
+            "os.kill(os.getpid(), signal.SIGTERM)\ntime.sleep(5)\nprint('not reached')\n")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == -signal.SIGTERM and "not reached" not in result.stdout
 

@@ -20,7 +20,7 @@ import importlib
 import math
 import sys
 
-from ._output import FloatFriendlyParser, handle_signals
+from ._output import FloatFriendlyParser
 
 # Subcommand modules, imported lazily so that `wheelrail --help` stays fast.
 _SUBCOMMANDS = ("geometry", "creep", "static", "simulate", "tables", "demo", "calibrate",
@@ -83,10 +83,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     name = f"wheelrail {args.command}"
     try:
-        with handle_signals():
-            check_finite_options(args)
-            _enable_cache(args)
-            return int(args.func(args) or 0)
+        check_finite_options(args)
+        _enable_cache(args)
+        return int(args.func(args) or 0)
     except KeyboardInterrupt as err:
         print(f"{name}: interrupted", file=sys.stderr)
         return getattr(err, "exit_status", 130)

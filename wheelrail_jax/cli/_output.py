@@ -15,11 +15,12 @@ Reuse these in new subcommands (e.g. `wheelrail simulate`):
   normally: after Ctrl-C, SIGTERM, an error or a `kill -9`, the finished rows are kept in
   `<path>.partial`, whose name marks them incomplete (the message says so), and `path` is
   never a truncated file. `rows_written` counts the rows.
-- `Terminated`: the `KeyboardInterrupt` that `RowStream.write` raises after a SIGTERM
-  inside `handle_signals()` (at the next batch, as for Ctrl-C; outside a stream both act
-  at once); `cli.main` turns Ctrl-C and it into a one-line message and exit status 130
-  (SIGINT) or 143 (SIGTERM). A long loop needs nothing more than running inside
-  `RowStream` (or saving its own chunks atomically, as `tables generate` does).
+- `Terminated`: the `KeyboardInterrupt` that `RowStream.write` raises at its next batch
+  after a SIGTERM (Ctrl-C likewise raises `KeyboardInterrupt` there; `handle_signals`);
+  outside a stream both signals keep their default action. `cli.main` turns both into a
+  one-line message and exit status 130 (SIGINT) or 143 (SIGTERM). A long loop needs
+  nothing more than writing through `RowStream` (or saving its own chunks atomically, as
+  `tables generate` does).
 - `report_errors(command, messages, limit=20)`: per-row errors on stderr, at most `limit`.
 - `FloatFriendlyParser`: `argparse.ArgumentParser` that takes any number a program prints
   (`-1.9e-10`, `-.5`, `-inf`) as an option's value rather than as an option name.
@@ -159,36 +160,31 @@ class Terminated(KeyboardInterrupt):
     exit_status = 143
 
 
-# Set by the SIGTERM handler while a `RowStream` is open; its next `write` raises
-# `Terminated` (an exception raised from the handler itself could land inside JAX's C++
-# code or a finaliser, where it crashes or is swallowed).
+# Signals received while a `RowStream` is open; its next `write` raises (an exception
+# raised from the handler itself could land inside JAX's C++ code or a finaliser, where it
+# crashes the process or is swallowed).
 _TERMINATION_REQUESTED: list[int] = []
-_OPEN_STREAMS: list["RowStream"] = []
 
 
 @contextlib.contextmanager
 def handle_signals():
-    """Within the block Ctrl-C (SIGINT) and SIGTERM stop an open `RowStream` at its next
-    batch with `KeyboardInterrupt` or `Terminated`, so that its clean-up and the exit
-    message run (also under `timeout` or `kill`), and the exception never lands inside
-    JAX's C++ code or a finaliser, where Python swallows it or the process crashes.
-    Outside a stream they act at once, as by default; a second Ctrl-C too.
-    Only installed in the main thread."""
+    """While the block runs, Ctrl-C (SIGINT) and SIGTERM only set a flag that
+    `RowStream.write` turns into `KeyboardInterrupt` or `Terminated` at its next batch, so
+    that the finished rows are kept, the exit message runs (also under `timeout` or
+    `kill`), and the exception never lands inside JAX's C++ code or a finaliser, where
+    Python swallows it or the process crashes. A second Ctrl-C raises at once. Every
+    `RowStream` runs in this block; outside a stream the signals keep their default
+    action (SIGTERM ends the process even during a long compilation). Main thread only."""
     try:
         previous = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
 
         def request_termination(signum, frame):
-            if _OPEN_STREAMS:
-                _TERMINATION_REQUESTED.append(signum)
-                return
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
-            os.kill(os.getpid(), signal.SIGTERM)
+            _TERMINATION_REQUESTED.append(signum)
 
         def request_interrupt(signum, frame):
-            if _OPEN_STREAMS and not _TERMINATION_REQUESTED:
-                _TERMINATION_REQUESTED.append(signum)  # a second Ctrl-C raises at once
-                return
-            signal.default_int_handler(signum, frame)
+            if _TERMINATION_REQUESTED:
+                signal.default_int_handler(signum, frame)
+            _TERMINATION_REQUESTED.append(signum)
 
         signal.signal(signal.SIGTERM, request_termination)
         signal.signal(signal.SIGINT, request_interrupt)
@@ -245,13 +241,15 @@ class RowStream:
         self.rows_written = 0
         self._stream = None
         self._csv = None
+        self._signals = None
 
     def __enter__(self) -> "RowStream":
         if self.path is None:
             self._stream = sys.stdout
         else:
             self._stream = open(self.partial_path, "w", encoding="utf-8", newline="")
-        _OPEN_STREAMS.append(self)
+        self._signals = handle_signals()
+        self._signals.__enter__()
         return self
 
     def _csv_writer(self, rows):
@@ -287,8 +285,7 @@ class RowStream:
         self.rows_written += len(rows)
 
     def __exit__(self, kind, error, traceback) -> bool:
-        if self in _OPEN_STREAMS:
-            _OPEN_STREAMS.remove(self)
+        self._signals.__exit__(None, None, None)
         if self._stream is not sys.stdout:
             self._stream.close()
             if kind is None:
