@@ -4,7 +4,9 @@
 S1002 (tread and flange zones) on UIC60 1:40, tangent track; random states with shifts in
 +-8 mm, yaw in +-5 mrad and the wheelset near its zero-load height. Each batch size is
 compiled first, then timed over repeated calls ending in `block_until_ready`. Ratios are
-against batch 1 in the same process.
+against batch 1 in the same process. `warm` is the search warm-started from the solution
+of states 1 um away (`find_contacts(..., guess=...)`, as a simulation carries it from
+step to step); `fallback` says when the warm start fell back to the full search.
 
     python scripts/bench_contact_search.py [--sizes 1 64 1024 4096] [--min-time 1.0]
 """
@@ -47,7 +49,8 @@ def main() -> None:
     contacts_per_state = 2 * geometry.num_zones
     print(f"device: {jax.devices()[0].device_kind} ({jax.default_backend()}), "
           f"{contacts_per_state} contacts (side x zone) per state")
-    print(f"{'batch':>6} {'compile s':>10} {'calls':>6} {'us/state':>10} {'us/contact':>11} {'vs batch 1':>11}")
+    print(f"{'batch':>6} {'compile s':>10} {'calls':>6} {'us/state':>10} {'us/contact':>11} "
+          f"{'vs batch 1':>11} {'warm us/contact':>16}")
     baseline = None
     for n in args.sizes:
         state = states(n)
@@ -64,8 +67,20 @@ def main() -> None:
         per_state = elapsed / calls / n * 1e6
         baseline = baseline or per_state
         converged = float(np.mean(np.asarray(out.converged)))
+        near = WheelsetState(x=state.x, y=state.y + 1e-6, z=state.z, roll=state.roll, yaw=state.yaw)
+        guess = find_contacts(geometry, track, near).unknowns
+        warm = find_contacts(geometry, track, state, guess=guess)
+        jax.block_until_ready(warm)
+        calls_w, elapsed_w = 0, 0.0
+        while elapsed_w < args.min_time or calls_w < 3:
+            t0 = time.perf_counter()
+            jax.block_until_ready(find_contacts(geometry, track, state, guess=guess))
+            elapsed_w += time.perf_counter() - t0
+            calls_w += 1
+        warm_us = elapsed_w / calls_w / n * 1e6 / contacts_per_state
+        fallback = "" if bool(np.all(np.asarray(warm.warm_start))) else " fallback"
         print(f"{n:6d} {compile_s:10.2f} {calls:6d} {per_state:10.2f} {per_state / contacts_per_state:11.2f} "
-              f"{baseline / per_state:10.1f}x   (converged {converged:.1%})")
+              f"{baseline / per_state:10.1f}x {warm_us:16.2f}{fallback}   (converged {converged:.1%})")
 
 
 if __name__ == "__main__":

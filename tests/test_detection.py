@@ -260,3 +260,120 @@ def test_bad_inputs():
         WheelsetGeometry.build(wheel, nominal_radius=460.0)
     with pytest.raises(ValueError):
         WheelsetGeometry.build(uic60(), nominal_radius=0.46)
+
+
+WARM_PAD = 64  # the warm-start tests run at this batch size
+
+
+def _warm_states(n, seed):
+    """Random states over +-10 mm, +-10 mrad yaw, from 0.2 mm clearance to 0.05 mm overlap
+    around the zero-load height."""
+    rng = np.random.default_rng(seed)
+    y = rng.uniform(-0.010, 0.010, n)
+    table_y = np.arange(21) * 0.5e-3
+    z0 = R0 - 1e-3 * np.interp(np.abs(y), table_y, _ZERO_LOAD_Z_MM)
+    roll = np.sign(y) * 1e-3 * np.abs(np.interp(np.abs(y), table_y, _ZERO_LOAD_ROLL_MRAD))
+    return dict(y=y, z=z0 - rng.uniform(-0.2e-3, 0.05e-3, n), roll=roll,
+                yaw=rng.uniform(-0.010, 0.010, n), x=rng.uniform(0.0, 5.0, n))
+
+
+def test_warm_start_agrees_with_full_search(setup):
+    """Warm-started from the solution of a nearby state (0.1 mm, 0.2 mrad, 5 um away), the
+    search gives the full search's contact points to 1e-9 m wherever both converge to the
+    same point of the zone, without falling back."""
+    geometry, track, _ = setup
+    q = _warm_states(WARM_PAD, seed=3)
+    near = dict(q, y=q["y"] - 1e-4, yaw=q["yaw"] + 2e-4, z=q["z"] + 5e-6)
+    previous = find_contacts(geometry, track, WheelsetState(**near))
+    target = WheelsetState(**q)
+    full = find_contacts(geometry, track, target)
+    warm = find_contacts(geometry, track, target, guess=previous.unknowns)
+    assert bool(jnp.all(warm.warm_start)) and not bool(jnp.any(full.warm_start))
+    assert bool(jnp.all(warm.converged)) and bool(jnp.all(full.converged))
+    # A zone can hold two stationary points of nearly equal gap (the contact point is about
+    # to jump): the warm start follows the one it came from. Those are excluded here and
+    # must be rare.
+    same = np.abs(np.asarray(warm.wheel_y - full.wheel_y)) < 1e-3
+    assert same.mean() > 0.95, same.mean()
+    for name in ("penetration", "wheel_y", "rail_y", "rail_s"):
+        diff = np.abs(np.asarray(getattr(warm, name) - getattr(full, name)))[same]
+        assert diff.max() < 1e-9, (name, diff.max())
+    diff = np.abs(np.asarray(warm.q_point - full.q_point))[same]
+    assert diff.max() < 1e-9
+    np.testing.assert_allclose(np.asarray(warm.wheel_angle)[same],
+                               np.asarray(full.wheel_angle)[same], atol=1e-9 / R0)
+
+
+def test_poor_guess_falls_back(setup):
+    """A guess that does not lead to this state's solution (the tread's point given for
+    the flange zone; a guess 20 mm off) makes the call fall back to the full search, with
+    the full search's result; a non-finite guess too."""
+    geometry, track, _ = setup
+    q = _warm_states(WARM_PAD, seed=4)
+    state = WheelsetState(**q)
+    full = find_contacts(geometry, track, state)
+    good = np.asarray(full.unknowns)
+    swapped = good.copy()
+    swapped[..., 1, :] = good[..., 0, :]
+    shifted = good.copy()
+    shifted[0, 1, 0, 1] += 0.02  # one slot, y_w 20 mm off
+    broken = good.copy()
+    broken[5, 0, 1, 2] = np.nan
+    for guess in (swapped, shifted, broken):
+        out = find_contacts(geometry, track, state, guess=guess)
+        assert not bool(jnp.any(out.warm_start))
+        assert bool(jnp.all(out.converged))
+        np.testing.assert_allclose(out.penetration, full.penetration, atol=1e-12)
+        np.testing.assert_allclose(out.unknowns, full.unknowns, atol=1e-12)
+    # The exact solution as its own guess is accepted.
+    assert bool(jnp.all(find_contacts(geometry, track, state, guess=good).warm_start))
+
+
+def test_warm_start_gradients_match_finite_differences(setup):
+    """Implicit derivatives through the warm-started path: forward (jvp, the simulation's
+    penetration rate) and reverse mode (grad) of the tread and flange penetrations against
+    central differences of the full search."""
+    geometry, track, _ = setup
+    q0 = np.array([0.01, -0.0070, R0 + 4.6e-3, -6.4e-3, 5e-3])  # flange contact on the right
+    q1 = np.array([0.01, 0.002, R0 - 0.15e-3, -1e-4, 2e-3])  # tread contact
+    names = ("x", "y", "z", "roll", "yaw")
+    base = jnp.asarray(np.stack([q0, q1]))
+    guess = find_contacts(geometry, track, WheelsetState(**{k: base[:, i] + 1e-6 for i, k in enumerate(names)})).unknowns
+
+    def pen(q):
+        c = find_contacts(geometry, track, WheelsetState(**{k: q[:, i] for i, k in enumerate(names)}),
+                          guess=guess)
+        return jnp.stack([c.penetration[0, 1, 1], c.penetration[1, 0, 0]]), c.warm_start
+
+    value, warm = pen(base)
+    assert bool(jnp.all(warm))
+    steps = np.array([1e-5, 1e-7, 1e-7, 1e-6, 1e-6])
+    direction = np.array([0.3, 1.0, -0.7, 0.2, 0.5])
+    tangent = jnp.asarray(np.stack([direction * steps, direction * steps]))
+    _, dpen = jax.jvp(lambda q: pen(q)[0], (base,), (tangent,))
+    grad = jax.grad(lambda q: jnp.sum(pen(q)[0] * jnp.array([1.0, 2.0])))(base)
+
+    def cold(q):
+        c = find_contacts(geometry, track, WheelsetState(**{k: q[:, i] for i, k in enumerate(names)}))
+        return np.array([c.penetration[0, 1, 1], c.penetration[1, 0, 0]])
+
+    fd = (cold(base + tangent) - cold(base - tangent)) / 2.0
+    np.testing.assert_allclose(np.asarray(dpen), fd, rtol=1e-5, atol=1e-13)
+    np.testing.assert_allclose(np.sum(np.asarray(grad) * np.asarray(tangent), axis=1),
+                               fd * np.array([1.0, 2.0]), rtol=1e-5, atol=1e-13)
+    np.testing.assert_allclose(value, cold(base), atol=1e-12)
+
+
+def test_s_hint_gives_the_same_contacts(setup):
+    """With an arc-length hint near the wheelset (no search over the database) the
+    solution is the same; a hint of the wrong shape is refused."""
+    geometry, track, _ = setup
+    q = _warm_states(8, seed=5)
+    state = WheelsetState(**q)
+    full = find_contacts(geometry, track, state)
+    hinted = find_contacts(geometry, track, state, s_hint=q["x"] + 0.3)
+    np.testing.assert_allclose(hinted.unknowns, full.unknowns, atol=1e-12)
+    with pytest.raises(ValueError):
+        find_contacts(geometry, track, state, s_hint=np.zeros(3))
+    with pytest.raises(ValueError):
+        find_contacts(geometry, track, state, guess=np.zeros((8, 2, 4)))

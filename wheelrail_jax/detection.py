@@ -11,13 +11,25 @@ tangents `t_ws`, `t_wu` (eq. 18):
 (`SCAN_POINTS` samples) in the plane through the axle and the rail's downward normal,
 taking the wheel point with the smallest gap to the rail, measured along the rail
 profile's z axis where the point lies over the rail profile and as the distance to
-`RAIL_SAMPLES` rail points where it lies beside it (a flange next to the gauge face). (2) `NEWTON_ITERATIONS` Newton iterations on the four unknowns (`lax.fori_loop`,
-Jacobian by forward mode, steps limited to a few millimetres). (3) Implicit
+`RAIL_SAMPLES` rail points where it lies beside it (a flange next to the gauge face).
+(2) Newton iterations on the four unknowns (`lax.while_loop`, at most
+`NEWTON_ITERATIONS`, stopping once every slot has converged; Jacobian by forward mode,
+solved in closed form, steps limited to a few millimetres). (3) Implicit
 differentiation: the iterations run on `stop_gradient`-ed inputs and one final Newton step
 is taken with the `stop_gradient`-ed Jacobian, `x = x* - J^{-1} F(x*, p)`, so the
 derivative of the solution is exactly the implicit-function-theorem value
 `dx/dp = -J^{-1} dF/dp` and no gradient flows through the iterations (first derivatives,
 forward and reverse mode).
+
+**Warm start** (`guess`, for a simulation that carries the previous solution): the scan is
+skipped and at most `WARM_ITERATIONS` Newton steps start from the guess. The warm
+solution is accepted only if every slot of the call converged, stayed finite and moved
+less than `_WARM_MOVE` from its guess (a poor guess, e.g. a contact point jumping to
+another part of the zone); otherwise the whole call falls back to the full search (one
+`lax.cond` on a scalar, so the scan runs only when needed). A warm start follows the
+stationary point of eq. 18 nearest the guess: a second, deeper minimum appearing elsewhere
+in the same zone (a jump of the contact point within a zone) is not detected unless it
+makes the Newton iteration move or fail.
 
 Penetration (eq. 21) is returned signed, `delta = n_r . d`: at the solution `d` is parallel
 to `n_r`, so `|delta| = |d|`; positive means the surfaces overlap (`in_contact`, the
@@ -26,6 +38,8 @@ surfaces.
 """
 
 from __future__ import annotations
+
+import inspect
 
 import equinox as eqx
 import jax
@@ -36,7 +50,8 @@ from .track import SIDE_SIGNS, RailDatabase
 
 __all__ = ["ContactPoints", "find_contacts", "scan_gaps"]
 
-NEWTON_ITERATIONS = 10
+NEWTON_ITERATIONS = 10  # most Newton steps from the scan
+WARM_ITERATIONS = 6  # most Newton steps from a guess
 _CHUNK = 512  # wheelset states per vmapped chunk
 SCAN_POINTS = 128
 RAIL_SAMPLES = 64
@@ -45,6 +60,8 @@ _STEP_LIMIT = (0.05, 0.004, 0.05, 0.004)
 # Convergence: |n.t| below _TOL_ANGLE [-], |d.t| below _TOL_LENGTH [m].
 _TOL_ANGLE = 1e-9
 _TOL_LENGTH = 1e-9
+# Largest move from a warm-start guess still accepted: angle [rad], y_w, s_r, y_r [m].
+_WARM_MOVE = (0.02, 0.003, 0.02, 0.003)
 
 
 class ContactPoints(eqx.Module):
@@ -84,6 +101,11 @@ class ContactPoints(eqx.Module):
     - `rolling_radius_q` R_Q [m]: eq. 33, `(r0 + z_w) sqrt(1 + z_w'^2)`.
     - `residual`: Euclidean norm of eq. 18 at the solution (lengths in m); `converged`:
       every term below 1e-9 (dimensionless terms) or 1e-9 m.
+    - `unknowns` (4,): the solved unknowns of eq. 18, `[alpha, y_w, s_r, y_r]` (alpha the
+      physical angle about the axle, `wheel_angle + spin` [rad]; y_w, s_r, y_r [m]), the
+      `guess` of a warm-started `find_contacts`.
+    - `warm_start` (bool): the solution came from the `guess` (False: the full search ran,
+      no guess was given or the call fell back, module docstring).
     """
 
     in_contact: jax.Array
@@ -107,6 +129,8 @@ class ContactPoints(eqx.Module):
     rolling_radius_q: jax.Array
     residual: jax.Array
     converged: jax.Array
+    unknowns: jax.Array
+    warm_start: jax.Array
 
 
 def _surfaces(x, zone, geometry, track, side, sign, centre, rotation):
@@ -126,7 +150,21 @@ def _residual(x, *args):
     return _surfaces(x, *args)[0]
 
 
-def _scan(zone, geometry, track, side, sign, centre, rotation):
+def _nearest_s(track, point, side, s_hint):
+    """Arc length of the rail point nearest `point`; from `s_hint` without a search over
+    the database when a hint is given."""
+    if s_hint is None:
+        return track.nearest_s(point, side)
+    if "s_hint" in inspect.signature(track.nearest_s).parameters:
+        return track.nearest_s(point, side, s_hint=s_hint)
+    s = s_hint
+    for _ in range(2):  # projections onto the interpolated rail line, as nearest_s
+        r, t, _, _ = track.rail_frame(s, side)
+        s = s + jnp.dot(point - r, t)
+    return s
+
+
+def _scan(zone, geometry, track, side, sign, centre, rotation, s_hint=None):
     """Minimum-gap scan over the zone profile (see the module docstring).
 
     Returns the initial guess `[alpha, y_w, s_r, y_r]`, the smallest gap [m] (along the
@@ -134,7 +172,7 @@ def _scan(zone, geometry, track, side, sign, centre, rotation):
     point attaining it."""
     axle = rotation[:, 1]
     origin = centre + sign * 0.5 * geometry.profile_distance * axle
-    s0 = track.nearest_s(origin, side)
+    s0 = _nearest_s(track, origin, side, s_hint)
     r, t, n, b = track.rail_frame(s0, side)
     down = -b - jnp.dot(-b, axle) * axle
     down = down / jnp.linalg.norm(down)
@@ -176,44 +214,77 @@ def _freeze(tree):
     return jax.tree_util.tree_map(lambda v: jax.lax.stop_gradient(v) if eqx.is_array(v) else v, tree)
 
 
-def _newton(x0, fun):
-    """Fixed-iteration Newton; returns the solution and the Jacobian of the last iterate."""
+def _det4(m):
+    """Determinants of 4x4 matrices `m` (..., 4, 4) by 2x2 minors (Laplace expansion over
+    the first two rows): elementwise arithmetic only."""
+    def minor(r0, r1, i, j):
+        return m[..., r0, i] * m[..., r1, j] - m[..., r0, j] * m[..., r1, i]
+
+    s = {(i, j): minor(0, 1, i, j) for i in range(4) for j in range(i + 1, 4)}
+    c = {(i, j): minor(2, 3, i, j) for i in range(4) for j in range(i + 1, 4)}
+    return (s[0, 1] * c[2, 3] - s[0, 2] * c[1, 3] + s[0, 3] * c[1, 2]
+            + s[1, 2] * c[0, 3] - s[1, 3] * c[0, 2] + s[2, 3] * c[0, 1])
+
+
+def _solve4(jac, f):
+    """`jac^{-1} f` for a 4x4 system, by Cramer's rule on the row- and column-equilibrated
+    matrix. A LAPACK solve (`jnp.linalg.solve`) of one 4x4 system cost about three times
+    the whole Jacobian evaluation inside a compiled loop on the CPU. Non-finite where the
+    matrix is singular."""
+    row = jnp.max(jnp.abs(jac), axis=1, keepdims=True)
+    row = jnp.where(row > 0.0, row, 1.0)
+    a = jac / row
+    b = f / row[:, 0]
+    col = jnp.max(jnp.abs(a), axis=0, keepdims=True)
+    col = jnp.where(col > 0.0, col, 1.0)
+    a = a / col
+    replace = jnp.arange(4)[:, None, None] == jnp.arange(4)[None, None, :]
+    mats = jnp.concatenate([a[None], jnp.where(replace, b[None, :, None], a[None])])
+    dets = _det4(mats)
+    return dets[1:] / dets[0] / col[0]
+
+
+def _converged(f):
+    return jnp.all(jnp.abs(f[:2]) < _TOL_ANGLE) & jnp.all(jnp.abs(f[2:]) < _TOL_LENGTH)
+
+
+def _newton(x0, fun, iterations: int):
+    """Newton iteration from `x0`, stopping once converged (at most `iterations` steps).
+
+    Returns the last iterate, the Jacobian there and whether it converged (finite and
+    every term of eq. 18 below the tolerances)."""
     limit = jnp.asarray(_STEP_LIMIT)
 
-    def with_value(x):
-        f = fun(x)
-        return f, f
+    def evaluate(x):
+        jac, f = jax.jacfwd(lambda v: (lambda r: (r, r))(fun(v)), has_aux=True)(x)
+        return f, jac
 
-    def step(_, carry):
-        x, _ = carry
-        jac, f = jax.jacfwd(with_value, has_aux=True)(x)
-        dx = jnp.linalg.solve(jac, f)
-        dx = jnp.where(jnp.all(jnp.isfinite(dx)), dx, 0.0)
-        return x - jnp.clip(dx, -limit, limit), jac
+    def unfinished(carry):
+        _, _, _, k, stop = carry
+        return (k < iterations) & ~stop
 
-    return jax.lax.fori_loop(0, NEWTON_ITERATIONS, step, (x0, jnp.eye(4)))
+    def step(carry):
+        x, f, jac, k, _ = carry
+        dx = _solve4(jac, f)
+        finite = jnp.all(jnp.isfinite(dx))
+        x = x - jnp.clip(jnp.where(finite, dx, 0.0), -limit, limit)
+        f, jac = evaluate(x)
+        return x, f, jac, k + 1, _converged(f) | ~finite
+
+    f0, jac0 = evaluate(x0)
+    x, f, jac, _, _ = jax.lax.while_loop(unfinished, step, (x0, f0, jac0, 0, _converged(f0)))
+    ok = jnp.all(jnp.isfinite(x)) & jnp.all(jnp.isfinite(f)) & _converged(f)
+    return jnp.where(jnp.all(jnp.isfinite(x)), x, x0), jac, ok
 
 
-def _solve_zone(zone, geometry, track, side, sign, centre, rotation, spin):
+def _outputs(x_star, jac, converged, zone, geometry, track, side, sign, centre, rotation, spin):
+    """The implicit-function step and every output field for one slot (live inputs)."""
     args = (zone, geometry, track, side, sign, centre, rotation)
-    frozen = _freeze(args)
-
-    def fun_frozen(x):
-        return _residual(x, *frozen)
-
-    x0 = _scan(*frozen)[0]
-    x_star, jac = jax.lax.stop_gradient(_newton(x0, fun_frozen))
-    finite = jnp.all(jnp.isfinite(x_star))
-    x_star = jnp.where(finite, x_star, x0)
-    f_star = fun_frozen(x_star)
-    converged = (
-        jnp.all(jnp.abs(f_star[:2]) < _TOL_ANGLE) & jnp.all(jnp.abs(f_star[2:]) < _TOL_LENGTH) & finite
-    )
-    # Implicit-function step with the Jacobian of the last (converged) iterate: its value
-    # is one more Newton correction, its derivative -J^{-1} dF/dp. Skipped (zero) where
-    # the iteration did not converge.
+    # Implicit-function step with the Jacobian at the converged iterate: its value is one
+    # more Newton correction, its derivative -J^{-1} dF/dp. Skipped (zero) where the
+    # iteration did not converge.
     f_live = _residual(x_star, *args)
-    dx = jnp.linalg.solve(jac, f_live)
+    dx = _solve4(jac, f_live)
     dx = jnp.where(converged & jnp.all(jnp.isfinite(dx)), dx, 0.0)
     x = x_star - dx
 
@@ -249,25 +320,50 @@ def _solve_zone(zone, geometry, track, side, sign, centre, rotation, spin):
         rolling_radius_q=w["radius"] * jnp.sqrt(1.0 + w["slope"] ** 2),
         residual=jnp.linalg.norm(res),
         converged=converged,
+        unknowns=x,
     )
 
 
-def _flat_state(state: WheelsetState, names=("x", "y", "z", "roll", "yaw", "spin")):
+_NAMES = ("x", "y", "z", "roll", "yaw", "spin")
+
+
+def _flat_state(state: WheelsetState, names=_NAMES):
     shape = state.batch_shape
     leaves = [jnp.broadcast_to(jnp.asarray(getattr(state, k), dtype=float), shape).reshape(-1) for k in names]
     return shape, leaves
 
 
-def _per_side_and_zone(geometry, fn):
-    """Stack `fn(zone, side, sign)` over sides (vmap) and zones: leading axes (2, n_zones)."""
+def _per_side_and_zone(geometry, fn, *slot_args):
+    """Stack `fn(zone, side, sign, *slot_args[:, k])` over sides (vmap) and zones k:
+    leading axes (2, n_zones); `slot_args` have leading axes (2, n_zones)."""
     per_zone = []
-    for zone in geometry.wheel_zones:
-        per_zone.append(jax.vmap(lambda side, sign, zone=zone: fn(zone, side, sign))(
-            jnp.arange(2), jnp.asarray(SIDE_SIGNS)))
+    for k, zone in enumerate(geometry.wheel_zones):
+        per_zone.append(jax.vmap(lambda side, sign, *a, zone=zone: fn(zone, side, sign, *a))(
+            jnp.arange(2), jnp.asarray(SIDE_SIGNS), *(a[:, k] for a in slot_args)))
     return jax.tree_util.tree_map(lambda *v: jnp.stack(v, axis=1), *per_zone)
 
 
-def find_contacts(geometry: WheelsetGeometry, track: RailDatabase, state: WheelsetState) -> ContactPoints:
+def _over_batch(fn, *args):
+    """`fn` over the leading axis of `args`: one vmap up to `_CHUNK` states, vmapped
+    chunks of `_CHUNK` beyond (one vmap over 2048 or more states never finished executing
+    on XLA:CPU, jaxlib 0.10.2; chunks of 512 run at the same speed)."""
+    n = jax.tree_util.tree_leaves(args)[0].shape[0]
+    if n <= _CHUNK:
+        return jax.vmap(fn)(*args)
+    return jax.lax.map(lambda a: fn(*a), args, batch_size=_CHUNK)
+
+
+def _placement(x, y, z, roll, yaw):
+    return jnp.stack([x, y, z]), _rz(yaw) @ _rx(roll)
+
+
+def find_contacts(
+    geometry: WheelsetGeometry,
+    track: RailDatabase,
+    state: WheelsetState,
+    guess=None,
+    s_hint=None,
+) -> ContactPoints:
     """Solve eq. 18 for both wheels and every wheel zone of a (batch of) wheelset state(s).
 
     **Arguments:**
@@ -275,35 +371,95 @@ def find_contacts(geometry: WheelsetGeometry, track: RailDatabase, state: Wheels
     - `geometry`: `WheelsetGeometry` (r0, H, wheel zone profiles).
     - `track`: `RailDatabase` (rail profile and rail frames).
     - `state`: `WheelsetState`; its fields broadcast to a batch shape `batch`.
+    - `guess`: optional warm start, shape `batch + (2, n_zones, 4)`: unknowns
+      `[alpha, y_w, s_r, y_r]` per slot, e.g. the `unknowns` of a previous call (with s_r
+      advanced by the distance travelled, if wanted). The coarse scan is skipped; where
+      any slot of the call does not converge from it (or it is non-finite, or the solution
+      moves far from it) the whole call falls back to the full search (module docstring).
+      No derivative flows through the guess.
+    - `s_hint`: optional arc length [m] near the wheelset centre, broadcastable to
+      `batch`: the initial rail position is refined from it (`RailDatabase.nearest_s`
+      with a hint) instead of a search over every node of the database (long tracks).
 
     **Returns** `ContactPoints` with leading shape `batch + (2, n_zones)`.
 
     Pure and jit/vmap-able (use `eqx.filter_jit`; batch over several wheelsets with
     `eqx.filter_vmap` over `geometry`); differentiable with respect to the state, the
     wheelset dimensions, the profiles and the track by implicit differentiation of eq. 18
-    (not through the Newton iterations).
+    (not through the Newton iterations), forward and reverse mode, with or without a warm
+    start.
     """
     shape, leaves = _flat_state(state)
-    out = _find_flat(geometry, track, *leaves)
+    n = leaves[0].shape[0]
+    if guess is not None:
+        expected = tuple(shape) + (2, geometry.num_zones, 4)
+        if tuple(jnp.shape(guess)) != expected:
+            raise ValueError(f"guess must have shape batch + (2, n_zones, 4) = {expected}, "
+                             f"got {tuple(jnp.shape(guess))}")
+        guess = jnp.reshape(jnp.asarray(guess, dtype=float), (n, 2, geometry.num_zones, 4))
+    if s_hint is not None:
+        try:
+            s_hint = jnp.broadcast_to(jnp.asarray(s_hint, dtype=float), shape).reshape(-1)
+        except ValueError as err:
+            raise ValueError(f"s_hint must broadcast to the batch shape {shape}, got shape "
+                             f"{jnp.shape(s_hint)}") from err
+    out = _find_flat(geometry, track, guess, s_hint, *leaves)
     out = jax.tree_util.tree_map(lambda v: v.reshape(shape + v.shape[1:]), out)
     return ContactPoints(**out)
 
 
 @eqx.filter_jit
-def _find_flat(geometry, track, *leaves):
+def _find_flat(geometry, track, guess, s_hint, *leaves):
     """`find_contacts` on flat (n,) state arrays; compiled once per batch size."""
+    geo, trk = _freeze((geometry, track))
+    frozen = [jax.lax.stop_gradient(v) for v in leaves]
+    hint = None if s_hint is None else jax.lax.stop_gradient(s_hint)
 
-    def single(x, y, z, roll, yaw, spin):
-        centre = jnp.stack([x, y, z])
-        rotation = _rz(yaw) @ _rx(roll)
+    def cold(x, y, z, roll, yaw, spin, h):
+        centre, rotation = _placement(x, y, z, roll, yaw)
+
+        def slot(zone, side, sign):
+            args = (zone, geo, trk, side, sign, centre, rotation)
+            x0 = _scan(*args, s_hint=h)[0]
+            return _newton(x0, lambda v: _residual(v, *args), NEWTON_ITERATIONS)
+
+        return _per_side_and_zone(geo, slot)
+
+    def warm(x, y, z, roll, yaw, spin, g):
+        centre, rotation = _placement(x, y, z, roll, yaw)
+        move = jnp.asarray(_WARM_MOVE)
+
+        def slot(zone, side, sign, g):
+            args = (zone, geo, trk, side, sign, centre, rotation)
+            x_star, jac, ok = _newton(g, lambda v: _residual(v, *args), WARM_ITERATIONS)
+            return x_star, jac, ok & jnp.all(jnp.abs(x_star - g) <= move)
+
+        return _per_side_and_zone(geo, slot, g)
+
+    def full_search():
+        return _over_batch(cold, *frozen, hint)
+
+    if guess is None:
+        x_star, jac, converged = full_search()
+        used_guess = jnp.zeros((), bool)
+    else:
+        start = jax.lax.stop_gradient(guess)
+        warm_solution = _over_batch(warm, *frozen, start)
+        used_guess = jnp.all(warm_solution[2])
+        x_star, jac, converged = jax.lax.cond(used_guess, lambda: warm_solution, full_search)
+
+    def final(x, y, z, roll, yaw, spin, xs, jc, ok):
+        centre, rotation = _placement(x, y, z, roll, yaw)
         return _per_side_and_zone(
             geometry,
-            lambda zone, side, sign: _solve_zone(zone, geometry, track, side, sign, centre, rotation, spin),
+            lambda zone, side, sign, xs, jc, ok: _outputs(
+                xs, jc, ok, zone, geometry, track, side, sign, centre, rotation, spin),
+            xs, jc, ok,
         )
 
-    # Batches are processed in vmapped chunks: one vmap over 2048 or more states never
-    # finished executing on XLA:CPU (jaxlib 0.10.2), chunks of 512 run at the same speed.
-    return jax.lax.map(lambda args: single(*args), leaves, batch_size=_CHUNK)
+    out = _over_batch(final, *leaves, x_star, jac, converged)
+    out["warm_start"] = jnp.broadcast_to(used_guess, converged.shape)
+    return out
 
 
 def scan_gaps(geometry: WheelsetGeometry, track: RailDatabase, state: WheelsetState):
