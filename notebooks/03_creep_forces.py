@@ -64,7 +64,7 @@ material = wr.Material(young_modulus=208e9, poisson_ratio=0.3, shear_modulus=80e
 G, NU = material.shear_modulus, material.poisson_ratio
 M_GRID = 16 if FAST else 32
 table = wr.default_kbtnh_table()  # the shipped table (or $WHEELRAIL_KBTNH_TABLE)
-print("KBTNH table:", table.info["grid"], table.info["solver"])
+print("KBTNH table:", {k: table.info.get(k) for k in ("grid", "solver", "created_utc")})
 
 # %% [markdown]
 # Every model as one function of batched creepages (ξ, η, φ) returning (Fx, Fy, Mz).
