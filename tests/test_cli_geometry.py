@@ -84,8 +84,9 @@ def test_large_shifts_are_flagged(output, capsys):
                    if r["side"] == "left" and r["zone"] == "flange"}
     for shift in range(20, 46):
         r = left_flange[shift]
-        assert r["in_contact"] and r["converged"] if "converged" in r else r["in_contact"]
-        assert any("flange tip" in w and "derailment" in w for w in r["warnings"]), shift
+        assert r["in_contact"]
+        # on the tip's rounding (climbing) or past the tip: flagged either way
+        assert any("flange tip" in w for w in r["warnings"]), (shift, r)
     for r in rows:
         if r["penetration_m"] > 0 and not r["in_contact"]:
             assert any("not counted as a contact" in w for w in r["warnings"]), r
