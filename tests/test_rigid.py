@@ -147,3 +147,19 @@ def test_plot(rigid, tmp_path):
     fig = plot_contact_geometry(rigid)
     fig.savefig(tmp_path / "rigid.png")
     assert (tmp_path / "rigid.png").stat().st_size > 1000
+
+
+def test_centred_height_matches_contact_start_value():
+    """The host-side zero-load height of the centred wheelset (S1002 r0 = 0.46 m on UIC60
+    1:40) against CONTACT's start value z_ws = r0 - 0.1821 mm (formulas.md §8.4) and
+    against the contact search (zero penetration there)."""
+    from wheelrail_jax import WheelsetGeometry, WheelsetState, find_contacts, s1002, split_tread_flange
+    from wheelrail_jax import tangent_track, uic60
+    from wheelrail_jax.rigid import centred_height
+
+    geometry = WheelsetGeometry.build(split_tread_flange(s1002()), nominal_radius=0.46)
+    track = tangent_track(uic60(cant=1 / 40))
+    z = centred_height(geometry, track)
+    assert abs(z - (0.46 - 0.1821e-3)) < 1.5e-6
+    tread = find_contacts(geometry, track, WheelsetState(z=z)).penetration[:, 0]
+    np.testing.assert_allclose(np.asarray(tread), 0.0, atol=2e-8)

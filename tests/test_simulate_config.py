@@ -47,7 +47,7 @@ def test_shipped_scenarios_are_the_papers():
     assert curve.kind is TrackKind.CURVE and vehicle.initial.s_m == -100.0
     assert (curve.radius_m, curve.transition_in_m, curve.curve_length_m, curve.transition_out_m,
             curve.cant_m, curve.tangent_before_m, curve.tangent_after_m) == (
-        300.0, 60.0, 350.0, 60.0, 0.06, 120.0, 300.0)
+        -300.0, 60.0, 350.0, 60.0, 0.06, 120.0, 300.0)
     for s in (wheelset, bogie, vehicle):
         assert s.initial.lateral_m == 0.002  # 2 mm misalignment
         assert (s.track.rail, s.track.rail_inclination) == ("uic50", 0.05)  # UIC50 1:20
@@ -68,7 +68,7 @@ def test_vehicle_curve_radius_from_the_flange_force():
     s = load_scenario("vehicle_curve")
     mass = 19560.0
     radius = mass * s.speed_m_s ** 2 / (2 * 11.2e3)
-    assert abs(radius - s.track.radius_m) / s.track.radius_m < 0.05
+    assert abs(radius - abs(s.track.radius_m)) / radius < 0.05
     assert "R = m V^2 / (2 x 11.2 kN)" in scenario_template("vehicle_curve")
 
 

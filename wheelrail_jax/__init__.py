@@ -25,8 +25,9 @@ else:
 # here and in `__all__`.
 _EXPORTS = {
     "compilation": ("enable_compilation_cache",),
-    "contact": ("ContactModel", "ContactResult", "StaticSolution", "default_kbtnh_table",
-                "evaluate_contacts", "static_contact"),
+    "contact": ("ContactModel", "ContactResult", "CreepLaw", "DampingLaw", "KPScaling", "Method",
+                "StaticSolution", "default_kbtnh_table", "evaluate_contacts", "static_contact",
+                "wheelset_load"),
     "creepage": ("creepages",),
     "detection": ("ContactPoints", "find_contacts", "scan_gaps"),
     "geometry": ("WheelsetGeometry", "WheelsetState", "wheelset_rotation"),
@@ -43,7 +44,9 @@ _EXPORTS = {
                  "plot_profiles", "rail_profile", "read_profile", "s1002",
                  "split_tread_flange", "tread_flange_split", "uic50", "uic60",
                  "wheel_profile", "write_profile_csv"),
-    "rigid": ("RigidContact", "equivalent_conicity", "rigid_contact"),
+    "multibody": ("MotionState", "VehicleModel", "VehicleParameters", "build_vehicle"),
+    "rigid": ("RigidContact", "centred_height", "equivalent_conicity", "rigid_contact"),
+    "simulate": ("Scenario", "SimulationResult", "load_scenario", "scenario_names"),
     "tables": ("KbtnhTable", "generate_table", "load_table", "save_table"),
     "tangential": ("Polach", "fastsim_ellipse", "fastsim_grid", "fastsim_strips",
                    "kalker_coefficients", "kalker_linear", "kbtnh_forces", "kbtnh_lookup",
@@ -51,7 +54,8 @@ _EXPORTS = {
     "track": ("RailDatabase", "curved_track", "tangent_track"),
 }
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
-_SUBPACKAGES = ("rolling", "tables")
+# `simulate` is the subpackage and, called, runs a simulation (`simulate.simulate`).
+_SUBPACKAGES = ("rolling", "tables", "simulate", "multibody")
 
 
 def _load_all() -> None:
@@ -104,7 +108,8 @@ __all__ = [
     "RailDatabase", "curved_track", "tangent_track",
     # geometry and contact search
     "WheelsetGeometry", "WheelsetState", "wheelset_rotation", "ContactPoints",
-    "find_contacts", "scan_gaps", "RigidContact", "equivalent_conicity", "rigid_contact",
+    "find_contacts", "scan_gaps", "RigidContact", "centred_height", "equivalent_conicity",
+    "rigid_contact",
     # patches and normal contact
     "Material", "HertzEllipse", "hertz_coefficients", "hertz_ellipse",
     "hertz_ellipse_from_penetration", "hertz_stiffness", "KPPatch", "kp_patch",
@@ -119,9 +124,13 @@ __all__ = [
     "sdec_rho", "sdec_semi_axes", "sdec_shape",
     "KbtnhTable", "generate_table", "load_table", "save_table",
     # pipeline
-    "enable_compilation_cache", "ContactModel", "ContactResult", "StaticSolution",
-    "default_kbtnh_table", "evaluate_contacts", "static_contact",
+    "enable_compilation_cache", "ContactModel", "ContactResult", "Method", "CreepLaw",
+    "KPScaling", "DampingLaw", "StaticSolution", "default_kbtnh_table", "evaluate_contacts",
+    "static_contact", "wheelset_load",
+    # dynamics
+    "VehicleParameters", "VehicleModel", "MotionState", "build_vehicle", "Scenario",
+    "SimulationResult", "load_scenario", "scenario_names", "simulate",
     # subpackages
-    "rolling", "tables",
+    "rolling", "tables", "multibody",
     "__version__",
 ]

@@ -54,9 +54,9 @@ from .patch import (
     KPPatch,
     hertz_ellipse_from_penetration,
     kp_patch_from_profiles,
+    profile_to_patch_map,
     sdec_parameters,
 )
-from .patch._strips import profile_to_patch_map
 from .tangential import Polach, kbtnh_forces
 from .track import RailDatabase
 
@@ -290,7 +290,7 @@ def _nonhertz_zone(model: ContactModel, zone_profile, rail_profile, contacts: Co
     def one(yw, yr, mw, mr, d, radius):
         patch = kp_patch_from_profiles(
             zone_profile, rail_profile, yw, yr, mw, mr, d, radius, model.epsilon,
-            ds=model.ds, max_half_width=model.max_half_width, scaling=model.kp_scaling,
+            ds=model.ds, max_half_width=model.max_half_width, scaling=model.kp_scaling.value,
         )
         normal = kp_normal_force(patch, model.material, dtheta=model.dtheta)
         return patch, normal

@@ -22,6 +22,7 @@ from .geometry import WheelsetGeometry, WheelsetState
 from .track import RailDatabase
 
 __all__ = [
+    "centred_height",
     "RigidContact",
     "equivalent_conicity",
     "plot_contact_geometry",
@@ -173,6 +174,22 @@ def _rigid_batch(geometry, track, shift, yaw, x):
         contacts=contacts,
         converged=converged,
     )
+
+
+def centred_height(geometry: WheelsetGeometry, track: RailDatabase, samples: int = 40_001) -> float:
+    """Zero-load centre height [m] of the centred, unyawed and unrolled wheelset on level
+    track: the lowest height at which no cross-section point of a wheel (its first zone, the
+    tread) lies below its rail, `max_Y [r0 + z_w(y_w(Y)) - z_r(y_r(Y))]` over the lateral
+    track coordinate Y (profile coordinates: y to the field side, z down; both sides are
+    mirror images). A host-side NumPy evaluation on `samples` points (no search, nothing to
+    compile), accurate to the sample spacing squared times the curvatures (< 0.01 um)."""
+    wheel, rail = geometry.wheel_zones[0], track.rail
+    half, offset = 0.5 * float(geometry.profile_distance), float(track.rail_offset)
+    low = max(wheel.y_min + half, rail.y_min + offset)
+    high = min(wheel.y_max + half, rail.y_max + offset)
+    lateral = np.linspace(low, high, samples)
+    rho = float(geometry.nominal_radius) + wheel.z_numpy(lateral - half)
+    return float(np.max(rho - rail.z_numpy(lateral - offset)))
 
 
 def _gauss_legendre(n: int):

@@ -35,12 +35,26 @@ from .profiles import Profile
 
 __all__ = [
     "RailDatabase",
+    "track_rotation",
     "curved_track",
     "rail_origin_offset",
     "tangent_track",
 ]
 
 SIDE_SIGNS = (1.0, -1.0)  # index 0 = left (+y), 1 = right
+
+
+def track_rotation(heading, bank):
+    """`T = R_z(heading) R_x(bank)` (3, 3): columns tangent, left, up of the track frame."""
+    ch, sh, cb, sb = jnp.cos(heading), jnp.sin(heading), jnp.cos(bank), jnp.sin(bank)
+    zero = jnp.zeros_like(ch)
+    return jnp.stack(
+        [
+            jnp.stack([ch, -sh * cb, sh * sb]),
+            jnp.stack([sh, ch * cb, -ch * sb]),
+            jnp.stack([zero, sb, cb]),
+        ]
+    )
 
 
 class RailDatabase(eqx.Module):
@@ -96,21 +110,45 @@ class RailDatabase(eqx.Module):
     def s_end(self):
         return self.s_start + self.spacing * (self.num_nodes - 1)
 
-    def _hermite(self, values, slopes, s):
-        """Cubic Hermite interpolation on the grid along the last axis of `values`."""
+    def _hermite(self, values, slopes, s, derivatives: int = 0):
+        """Cubic Hermite interpolation on the grid along the last axis of `values`; with
+        `derivatives` = 2 also the first and second derivatives in `s`."""
         u = (s - self.s_start) / self.spacing
         j = jnp.clip(jnp.floor(u), 0, self.num_nodes - 2).astype(jnp.int32)
         t = u - j
-        inside = jnp.clip(t, 0.0, 1.0)
+        # where, not clip: clip's derivative is 1/2 at the ends, i.e. at every node.
+        inside = jnp.where(t < 0.0, 0.0, jnp.where(t > 1.0, 1.0, t))
         beyond = (t - inside) * self.spacing
         t2, t3 = inside**2, inside**3
         h = self.spacing
         v0, v1 = values[..., j], values[..., j + 1]
-        m0, m1 = slopes[..., j], slopes[..., j + 1]
-        value = ((2 * t3 - 3 * t2 + 1) * v0 + (t3 - 2 * t2 + inside) * h * m0
-                 + (3 * t2 - 2 * t3) * v1 + (t3 - t2) * h * m1)
-        slope_end = jnp.where(t > 1.0, m1, m0)
-        return value + beyond * slope_end
+        m0, m1 = slopes[..., j] * h, slopes[..., j + 1] * h
+        value = (2 * t3 - 3 * t2 + 1) * v0 + (t3 - 2 * t2 + inside) * m0 + (3 * t2 - 2 * t3) * v1 + (t3 - t2) * m1
+        slope_end = jnp.where(t > 1.0, m1, m0) / h
+        value = value + beyond * slope_end
+        if not derivatives:
+            return value
+        is_inside = t == inside
+        first = ((6 * t2 - 6 * inside) * v0 + (3 * t2 - 4 * inside + 1) * m0
+                 + (6 * inside - 6 * t2) * v1 + (3 * t2 - 2 * inside) * m1) / h
+        second = ((12 * inside - 6) * (v0 - v1) + (6 * inside - 4) * m0 + (6 * inside - 2) * m1) / h**2
+        return value, jnp.where(is_inside, first, slope_end), jnp.where(is_inside, second, 0.0)
+
+    def centreline(self, s):
+        """The centreline at arc length `s` (scalar) [m] with its derivatives in `s`.
+
+        **Returns** `(c, c_s, c_ss, heading, bank)`: the point (3,) [m] and its first and
+        second derivatives (3,) [-, 1/m]; `heading` and `bank` are each `(value, d/ds,
+        d2/ds2)` [rad, rad/m, rad/m^2]. The interpolants are those of `reference_frame`.
+        """
+        s = jnp.asarray(s, dtype=float)
+        heading = self._hermite(self.heading, self.curvature, s, 2)
+        bank = self._hermite(self.bank, self.bank_rate, s, 2)
+        tangents = jnp.stack(
+            [jnp.cos(self.heading), jnp.sin(self.heading), jnp.zeros_like(self.heading)]
+        )
+        c, c_s, c_ss = self._hermite(self.centre.T, tangents, s, 2)
+        return c, c_s, c_ss, heading, bank
 
     def reference_frame(self, s):
         """Track frame at centreline arc length `s` (scalar) [m].
@@ -125,17 +163,7 @@ class RailDatabase(eqx.Module):
         tangents = jnp.stack(
             [jnp.cos(self.heading), jnp.sin(self.heading), jnp.zeros_like(self.heading)]
         )
-        origin = self._hermite(self.centre.T, tangents, s)
-        ch, sh, cb, sb = jnp.cos(heading), jnp.sin(heading), jnp.cos(bank), jnp.sin(bank)
-        zero = jnp.zeros_like(ch)
-        rotation = jnp.stack(
-            [
-                jnp.stack([ch, -sh * cb, sh * sb]),
-                jnp.stack([sh, ch * cb, -ch * sb]),
-                jnp.stack([zero, sb, cb]),
-            ]
-        )
-        return origin, rotation
+        return self._hermite(self.centre.T, tangents, s), track_rotation(heading, bank)
 
     def rail_frame(self, s, side):
         """Position and frame of one rail at centreline arc length `s` (Tab. 1).

@@ -124,6 +124,10 @@ class Profile(eqx.Module):
             return slope
         return np.where(y == yc, 6.0 * c[0, i] * t + 2.0 * c[1, i], 0.0)
 
+    def z_numpy(self, y) -> np.ndarray:
+        """z(y) [m] evaluated with NumPy (no tracing), for setup code."""
+        return self._numpy_eval(y)
+
     def _clip(self, y):
         return jnp.clip(y, self.y_min, self.y_max)
 

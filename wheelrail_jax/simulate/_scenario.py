@@ -74,7 +74,7 @@ class TrackConfig:
     gauge_m: float = 1.435
     spacing_m: float = 0.25
     length_m: float = 0.0
-    radius_m: float = 300.0
+    radius_m: float = -300.0
     transition_in_m: float = 60.0
     curve_length_m: float = 350.0
     transition_out_m: float = 60.0
