@@ -7,7 +7,7 @@ wheel 20 mm into the rail. `contact_flags` marks, per side and zone, the states 
 wheel-rail contact has; `flag_messages` turns them into one line each.
 
 Flags (bool arrays of the contact arrays' shape, `batch + (2, n_zones)`; only zones that
-touch, `in_contact` or a positive penetration, are flagged):
+touch, `in_contact` or a penetration above -1 um, are flagged):
 
 - `not_converged`: the contact search did not converge (`ContactPoints.converged`).
 - `penetration_implausible`: penetration above `PENETRATION_LIMIT` (1 mm; wheel-rail
@@ -45,6 +45,8 @@ FLAGS = ("not_converged", "penetration_implausible", "off_wheel_profile", "off_r
 # point is flagged.
 _TIP_TOLERANCE = 1e-4
 _CLIMB_TOLERANCE = 1e-3
+# A zone within 1 um of touching counts (the rigid, zero-load contacts of `rigid_contact`).
+_TOUCH_TOLERANCE = 1e-6
 
 
 def flange_tip(geometry) -> float:
@@ -98,7 +100,7 @@ def contact_flags(geometry, track, contacts, result=None, *,
     pen = np.asarray(contacts.penetration, dtype=float)
     shape = pen.shape
     active = np.asarray(contacts.in_contact, dtype=bool)
-    touching = active | (pen > 0.0)
+    touching = active | (pen > -_TOUCH_TOLERANCE)
     wheel_y = np.asarray(contacts.wheel_y, dtype=float)
     off_wheel = np.zeros(shape, dtype=bool)
     for z, zone in enumerate(geometry.wheel_zones):
