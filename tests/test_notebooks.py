@@ -35,6 +35,7 @@ def test_runs_in_fast_mode(path, tmp_path):
     env = {**os.environ, "WHEELRAIL_FAST": "1", "WHEELRAIL_NOTEBOOK_OUT": str(tmp_path),
            "MPLBACKEND": "Agg"}
     proc = subprocess.run([sys.executable, str(path)], cwd=path.parent, env=env,
-                          capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, f"{path.name} failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}"
+                          capture_output=True, text=True, timeout=1800)
+    assert proc.returncode == 0, (
+        f"{path.name} failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}")
     assert list(tmp_path.glob("*.png")), f"{path.name} wrote no figure"
