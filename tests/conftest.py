@@ -1,7 +1,16 @@
+import os
 import pathlib
 
-import jax
-import pytest
+from wheelrail_jax.compilation import enable_compilation_cache
+
+# One persistent compilation cache for the whole run: the xdist workers and the CLI,
+# notebook and install subprocesses (which inherit the variables) compile each program once.
+_CACHE = pathlib.Path(__file__).resolve().parents[1] / ".pytest_cache" / "jax-compilation"
+os.environ.setdefault("WHEELRAIL_CACHE_DIR", str(_CACHE))
+enable_compilation_cache(os.environ["WHEELRAIL_CACHE_DIR"])
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 

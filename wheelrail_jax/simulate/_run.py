@@ -38,6 +38,7 @@ from ..profiles import rail_profile, split_tread_flange, wheel_profile
 from ..rigid import centred_height
 from ..tangential import sdec_rho
 from ..track import curved_track, tangent_track
+from ._output import NonFiniteResultError
 from ._scenario import ModelKind, Scenario, SolverName, TrackKind
 
 __all__ = ["SimulationResult", "build_model", "initial_state", "output_columns", "simulate", "solve"]
@@ -353,7 +354,7 @@ def simulate(scenario, *, out_dir=None, progress=True) -> SimulationResult:
 
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
-    validate_scenario(scenario)
+    scenario = validate_scenario(scenario)
     writer = None
     model = build_model(scenario)
     columns_order = list(_columns(model, np.zeros(0), _empty_raw(model)))
@@ -419,6 +420,8 @@ def simulate(scenario, *, out_dir=None, progress=True) -> SimulationResult:
             bar.update(float(t1) - bar.n)
     except KeyboardInterrupt:
         status, reason = "interrupted", f"interrupted by the user (Ctrl-C) after t = {t_done:.6g} s"
+    except NonFiniteResultError as err:
+        status, reason = "failed", f"{err} (after t = {t_done:.6g} s)"
     finally:
         bar.close()
     wall = time.perf_counter() - t_run
@@ -440,7 +443,7 @@ def simulate(scenario, *, out_dir=None, progress=True) -> SimulationResult:
         "scenario": _scenario_summary(scenario, model),
     }
     if writer is not None:
-        writer.finish(summary)
+        summary = writer.finish(summary)
     return SimulationResult(time=columns["time_s"], columns=columns, summary=summary, status=status)
 
 
