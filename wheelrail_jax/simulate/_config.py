@@ -105,6 +105,10 @@ def _convert(value, hint, key: str):
         raise ValueError(f"{key}: expected a table [{key}], got {_show(value)}")
     if isinstance(value, dict):
         raise ValueError(f"{key}: expected a single value, got a table")
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{key}: expected true or false, got {_show(value)}")
+        return value
     if hint is float:
         if not _is_number(value):
             raise ValueError(f"{key}: expected a number, got {_show(value)}")

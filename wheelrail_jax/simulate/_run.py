@@ -155,6 +155,20 @@ def _term():
     return diffrax.ODETerm(lambda t, y, model: model.rates(t, y))
 
 
+def _warm_term():
+    """Right-hand side with a warm-started contact search: `args = (model, unknowns, s0)`,
+    the contact unknowns and the wheelsets' arc lengths at the chunk's start; the guess's
+    rail arc length moves with each wheelset."""
+
+    def rates(t, y, args):
+        model, unknowns, s0 = args
+        shift = (y.q[: model.num_wheelsets, 0] - s0)[:, None, None]
+        guess = unknowns.at[..., 2].add(shift)
+        return model.rates(t, y, search={"guess": guess})
+
+    return diffrax.ODETerm(rates)
+
+
 def solve(model: VehicleModel, y0: MotionState, ts, *, solver=SolverName.TSIT5, rtol=1e-7, atol=1e-7,
           max_step=0.0, max_steps=200_000, adjoint=None):
     """Pure, differentiable integration from `ts[0]` saving the `MotionState` at `ts` (n,).
@@ -184,11 +198,16 @@ _COMPILED: dict = {}
 _FIRST_STEP = 1e-5
 
 
-def _chunk(model, y0, controller_state, t0, t1, ts, solver_config):
+def _chunk(model, y0, controller_state, t0, t1, ts, unknowns, solver_config):
     """Integrate from t0 to t1 and evaluate the outputs at `ts`: (raw outputs at ts, states at
-    ts, y(t1), controller state, (accepted, rejected) steps, result)."""
+    ts, y(t1), controller state, (accepted, rejected) steps, result). `unknowns`: the
+    contact unknowns at y0 for the warm start (non-finite: full search)."""
+    if solver_config.warm_start:
+        term, args = _warm_term(), (model, unknowns, y0.q[: model.num_wheelsets, 0])
+    else:
+        term, args = _term(), model
     sol = diffrax.diffeqsolve(
-        _term(), _solver(solver_config.name), t0, t1, _FIRST_STEP, y0, args=model,
+        term, _solver(solver_config.name), t0, t1, _FIRST_STEP, y0, args=args,
         stepsize_controller=_controller(solver_config),
         saveat=diffrax.SaveAt(ts=ts, t1=True, controller_state=True),
         max_steps=solver_config.max_steps_per_chunk, controller_state=controller_state, throw=False,
@@ -200,10 +219,10 @@ def _chunk(model, y0, controller_state, t0, t1, ts, solver_config):
     return raw, saved, final, sol.controller_state, stats, sol.result
 
 
-def _compiled_chunk(model, y0, controller_state, ts, solver_config):
+def _compiled_chunk(model, y0, controller_state, ts, unknowns, solver_config):
     """The compiled `_chunk` for this structure (cached), and whether it was compiled now."""
     dynamic, static = eqx.partition(model, eqx.is_array)
-    leaves = jax.tree_util.tree_leaves((dynamic, y0, controller_state, ts))
+    leaves = jax.tree_util.tree_leaves((dynamic, y0, controller_state, ts, unknowns))
     try:
         key = (static, jax.tree_util.tree_structure(dynamic), solver_config,
                tuple((jnp.shape(v), jnp.result_type(v)) for v in leaves))
@@ -213,11 +232,11 @@ def _compiled_chunk(model, y0, controller_state, ts, solver_config):
     if key is not None and key in _COMPILED:
         return _COMPILED[key], False
 
-    def chunk(dyn, y, state, t0, t1, times):
-        return _chunk(eqx.combine(dyn, static), y, state, t0, t1, times, solver_config)
+    def chunk(dyn, y, state, t0, t1, times, guess):
+        return _chunk(eqx.combine(dyn, static), y, state, t0, t1, times, guess, solver_config)
 
     zero = jnp.asarray(0.0)
-    compiled = jax.jit(chunk).lower(dynamic, y0, controller_state, zero, zero, ts).compile()
+    compiled = jax.jit(chunk).lower(dynamic, y0, controller_state, zero, zero, ts, unknowns).compile()
     wrapped = lambda m, *args: compiled(eqx.partition(m, eqx.is_array)[0], *args)
     if key is not None:
         _COMPILED[key] = wrapped
@@ -257,6 +276,7 @@ def _sample_outputs(model: VehicleModel, y: MotionState):
         wheel_u=jnp.where(res.in_contact, res.contacts.wheel_y, 0.0),
         xi=res.xi, eta=res.eta, phi=res.phi,
         in_contact=res.in_contact, converged=res.contacts.converged | ~res.in_contact,
+        unknowns=res.contacts.unknowns,
         clipped=res.kbtnh_clipped, truncated=res.truncated,
     )
     out.update(_kbtnh_inputs(res, model))
@@ -372,7 +392,9 @@ def simulate(scenario, *, out_dir=None, progress=True) -> SimulationResult:
     controller_state = _controller(sc).init(term, 0.0, dt_out, y, _FIRST_STEP, model, solver.func,
                                             solver.error_order(term))[1]
     t_start = time.perf_counter()
-    compiled, _ = _compiled_chunk(model, y, controller_state, jnp.zeros(per_chunk), sc)
+    # No contact points before the first chunk: a non-finite guess makes its search full.
+    unknowns = jnp.full((model.num_wheelsets, 2, model.geometry.num_zones, 4), jnp.nan)
+    compiled, _ = _compiled_chunk(model, y, controller_state, jnp.zeros(per_chunk), unknowns, sc)
     compile_s = time.perf_counter() - t_start
 
     blocks, flags = [], None
@@ -398,7 +420,7 @@ def simulate(scenario, *, out_dir=None, progress=True) -> SimulationResult:
             times[count:] = times[count - 1]
             t0, t1 = max(done - 1, 0) * dt_out, times[count - 1]
             raw, saved, final, controller_state, stats, result = compiled(
-                model, y, controller_state, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(times))
+                model, y, controller_state, jnp.asarray(t0), jnp.asarray(t1), jnp.asarray(times), unknowns)
             accepted += int(stats[0])
             rejected += int(stats[1])
             ok = bool(result == diffrax.RESULTS.successful)
@@ -416,6 +438,7 @@ def simulate(scenario, *, out_dir=None, progress=True) -> SimulationResult:
                 reason = f"{cause} after t = {t_done:.6g} s"
                 break
             y = final
+            unknowns = jnp.asarray(raw["unknowns"][count - 1])  # at t1, the next chunk's start
             done += count
             bar.update(float(t1) - bar.n)
     except KeyboardInterrupt:

@@ -116,7 +116,9 @@ class ContactConfig:
 class SolverConfig:
     """Integration (diffrax): solver, tolerances (the paper: 1e-7), optional maximum step
     (0 = none; the paper: 1e-4 s), output rate (the paper: 200 Hz) and the length of the
-    chunks after which results are appended to disk."""
+    chunks after which results are appended to disk. `warm_start`: the contact search of
+    every right-hand side starts from the contact points at the chunk's start (Newton only,
+    with the full search as fallback), instead of a coarse scan."""
 
     name: SolverName = SolverName.TSIT5
     rtol: float = 1e-7
@@ -125,6 +127,7 @@ class SolverConfig:
     output_rate_hz: float = 200.0
     chunk_s: float = 0.25
     max_steps_per_chunk: int = 200_000
+    warm_start: bool = True
 
 
 @dataclasses.dataclass(frozen=True)
