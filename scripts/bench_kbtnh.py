@@ -190,7 +190,7 @@ def _row(label, err, outside):
     print(f"| {label} | {err.shape[0]} | {outside} | {cells} |")
 
 
-def contact_comparison(table, settings):
+def contact_comparison(table, settings, solve=True):
     records = json.loads(SHARED.read_text())["records"]
     mat = Material()
     rows = []
@@ -208,7 +208,8 @@ def contact_comparison(table, settings):
         cr = np.array([[k * xi_q, k * inp["eta"], k * c * phi]])
         ref = np.array([out["Fx_N"] / (mu * n), out["Fy_N"] / (mu * n),
                         out["Mz_junction_Nmm"] * 1e-3 / (mu * c * n)])
-        mine = np.asarray(shape_solver("exact", g, psi, settings, mat)(jnp.asarray(cr)))[0]
+        mine = (np.asarray(shape_solver("exact", g, psi, settings, mat)(jnp.asarray(cr)))[0]
+                if solve else np.full(3, np.nan))
         look = kbtnh_lookup(table, g, psi, *cr[0])
         tab = np.array([float(u) for u in look[:3]])
         rows.append((np.abs(mine - ref), np.abs(tab - ref), bool(look[3]), mine))
@@ -234,6 +235,7 @@ def main() -> None:
     parser.add_argument("--cache", default=None, help=".npz cache of points and references")
     parser.add_argument("--skip-speed", action="store_true")
     parser.add_argument("--skip-uniform", action="store_true")
+    parser.add_argument("--skip-contact", action="store_true")
     parser.add_argument("--convergence", action="store_true")
     args = parser.parse_args()
     settings = {**DEFAULT_SETTINGS["exact"], **json.loads(args.settings or "{}")}
@@ -307,11 +309,11 @@ def main() -> None:
                 _row(f"{pathlib.Path(p).name} | {band[0]:g}-{band[1]:g}",
                      *errors(t, shapes, creep, ref))
 
-    if SHARED.is_file():
+    if SHARED.is_file() and not args.skip_contact:
         print("6. against CONTACT SDEC exact (30 records, g 0.2-5, 64x64, |d|/(mu N), "
               "|dMz|/(mu c N) about Q):")
         for p, t in tables.items():
-            rows = contact_comparison(t, settings)
+            rows = contact_comparison(t, settings, solve=p == paths[0])
             if p == paths[0]:
                 _stats("exact solver", np.array([r[0] for r in rows]))
             inside = [r[1] for r in rows if not r[2]]

@@ -94,31 +94,23 @@ def test_small_creepage_matches_kalker_linear(g):
 
 @pytest.mark.parametrize("g, psi", [(0.2, 0.0), (1.0, 0.4), (3.0, -0.6), (8.0, 0.8)])
 def test_large_creepage_saturates_at_mu_n(g, psi):
-    """v = 10 (deep in full sliding, inside the table), no spin: |F| within 2 % of mu N and
-    F opposite to the creepage (Coulomb) in the directions of the table's alpha nodes
-    (every 30 deg, all four quadrants through the symmetries). Between the nodes the
-    multilinear interpolation of (f_x, f_y) cuts the chord of the saturated circle: |f| drops
-    to cos(15 deg) = 0.966 midway; that (documented, not hidden) deficit is checked against
-    the chord's own bound."""
+    """v = 3.5 (deep in full sliding at every g, inside the table), no spin: |F| within 2 %
+    of mu N and F opposite to the creepage (Coulomb), on the table's alpha nodes (every
+    30 deg, all four quadrants through the symmetries) and between them, where the lookup
+    keeps the interpolated magnitude of (f_x, f_y) instead of cutting the chord of the
+    saturated circle (which would drop |f| to cos(15 deg) = 0.966 midway)."""
     table = default_kbtnh_table()
     n, c = 2e4, 4e-3
     a, b = c * math.sqrt(g), c / math.sqrt(g)
     b_neg, b_pos = b * (1 - psi), b * (1 + psi)
     k = MAT.shear_modulus / (MU * 3 * n / (2 * math.pi * a * b))
-    half_step = math.radians(15.0)
     for deg in (0.0, 30.0, 90.0, 150.0, 210.0, 270.0, 300.0, 50.0, 105.0, 200.0, 345.0):
         alpha = math.radians(deg)
-        xi, eta = 10 * math.cos(alpha) / k, 10 * math.sin(alpha) / k
+        xi, eta = 3.5 * math.cos(alpha) / k, 3.5 * math.sin(alpha) / k
         fx, fy, _, clipped = kbtnh_forces(table, a, b_neg, b_pos, n, xi, eta, 0.0, MU, MAT)
         assert not bool(clipped)
         f = math.hypot(float(fx), float(fy))
-        on_node = deg % 30.0 == 0.0
-        if on_node:
-            assert f == pytest.approx(MU * n, rel=0.02), deg
-        else:
-            w = (deg % 30.0) / 30.0  # chord between two saturated unit vectors 30 deg apart
-            chord = math.sqrt(1.0 - 4.0 * w * (1.0 - w) * math.sin(half_step) ** 2)
-            assert f / (MU * n) == pytest.approx(chord, abs=0.02), deg
+        assert f == pytest.approx(MU * n, rel=0.02), deg
         cos = -(float(fx) * xi + float(fy) * eta) / (f * math.hypot(xi, eta))
         assert cos > 0.999
 

@@ -625,6 +625,7 @@ def merge_tables(parts) -> KbtnhTable:
         if table.poisson_ratio != first.poisson_ratio:
             raise ValueError("merged tables need the same Poisson ratio")
         g = np.asarray(table.g)
+        info = table.info  # one dict per part: slabs of a part share it
         if table.v_scale is None:
             kv, kc = creep_scales(g, "kalker", table.poisson_ratio)
         else:
@@ -634,8 +635,7 @@ def merge_tables(parts) -> KbtnhTable:
             chi = np.asarray(table.chi)
             v = v[i] if v.ndim == 2 else v * (kv[i] if table.v_scale is None else 1.0)
             chi = chi[i] if chi.ndim == 2 else chi * (kc[i] if table.v_scale is None else 1.0)
-            slabs.append((float(g[i]), kv[i], kc[i], v, chi, np.asarray(table.values[i]),
-                          table.info))
+            slabs.append((float(g[i]), kv[i], kc[i], v, chi, np.asarray(table.values[i]), info))
     slabs.sort(key=lambda slab: slab[0])
     g_nodes = np.array([slab[0] for slab in slabs])
     if g_nodes.size < 2 or not np.all(np.diff(g_nodes) > 0):

@@ -110,17 +110,35 @@ def kbtnh_lookup_reduced(table, g, psi, v, alpha, chi):
     flat = table.values.reshape(-1, 3)
     base_gpa = i_g * strides[0] + i_p * strides[1] + i_a * strides[3]
     bases = [base_gpa + loc_v[b][0] * strides[2] + loc_c[b][0] * strides[4] for b in (0, 1)]
-    out = jnp.zeros(g.shape + (3,), dtype=flat.dtype)
-    # 32 corners as separate gathers (faster than one 32-wide gather, jax-notes.md).
-    for corner in range(32):
-        bg, bp, bv, ba, bc = ((corner >> k) & 1 for k in range(5))
+    # Interpolate on the two alpha nodes separately, then blend them in alpha: 16 corners
+    # as separate gathers of both alpha nodes at once (faster than one wide gather,
+    # jax-notes.md).
+    pair = jnp.array([0, strides[3]])
+    ends = jnp.zeros(g.shape + (2, 3), dtype=flat.dtype)
+    for corner in range(16):
+        bg, bp, bv, bc = ((corner >> k) & 1 for k in range(4))
         tv, tc = loc_v[bg][1], loc_c[bg][1]
         weight = ((t_g if bg else 1.0 - t_g) * (t_p if bp else 1.0 - t_p)
-                  * (tv if bv else 1.0 - tv) * (t_a if ba else 1.0 - t_a)
-                  * (tc if bc else 1.0 - tc))
-        offset = sum(s * b for s, b in zip(strides, (bg, bp, bv, ba, bc)))
-        out = out + weight[..., None] * flat[bases[bg] + offset]
-    return out, clipped
+                  * (tv if bv else 1.0 - tv) * (tc if bc else 1.0 - tc))
+        offset = sum(s * b for s, b in zip(strides, (bg, bp, bv, 0, bc)))
+        ends = ends + weight[..., None, None] * flat[(bases[bg] + offset)[..., None] + pair]
+    # The barrier keeps XLA from repeating the gathers in each use of the two ends.
+    ends, t_a = jax.lax.optimization_barrier((ends, t_a))
+    return _blend_alpha(ends[..., 0, :], ends[..., 1, :], t_a), clipped
+
+
+def _blend_alpha(lo, hi, t):
+    """Blend the values on two alpha nodes: linear, with the tangential force (f_x, f_y)
+    rescaled to the linearly interpolated magnitude. Near full slip the force turns with
+    alpha at |f| = 1; a straight chord between nodes 30 degrees apart would cut |f| by up to
+    1 - cos(15 deg) = 3.4 %. Equal or zero end values are kept exactly."""
+    out = (1.0 - t)[..., None] * lo + t[..., None] * hi
+    target = (1.0 - t) * _safe_hypot(lo[..., 0], lo[..., 1]) + t * _safe_hypot(hi[..., 0],
+                                                                               hi[..., 1])
+    chord = _safe_hypot(out[..., 0], out[..., 1])
+    ok = chord > 1e-12 * (1.0 + target)
+    ratio = jnp.where(ok, target / jnp.where(ok, chord, 1.0), 1.0)
+    return jnp.concatenate([out[..., :2] * ratio[..., None], out[..., 2:]], axis=-1)
 
 
 def _safe_hypot(x, y):
