@@ -1,6 +1,6 @@
 """Benchmark: the non-Hertzian normal path against the Hertzian one, per contact.
 
-    python scripts/bench_nonhertz.py [--repeats 5] [--batches 1 16 256]
+    python scripts/bench_nonhertz.py [--repeats 5] [--batches 1 16 256] [--quick]
 
 Non-Hertzian path: contact search (eq. 18) + undeformed distance on strips (eq. 22-31) +
 KP patch (eq. 32) + KP normal force (eq. 48-49) + SDEC parameters (eq. 55), for the paper's
@@ -16,6 +16,13 @@ each evaluated on its fixed-size arrays whether in contact or not): B = 1, 16, 2
 minimum of `--repeats` calls (robust on a shared machine), microseconds per contact; the
 Hertzian path is re-timed next to every non-Hertzian one. Case: S1002 on UIC60 1:40, r0 =
 0.46 m, wheelsets spread over lateral shifts 0-4 mm, 20 um below rigid contact.
+
+Columns: `full` evaluates every contact on the full +-20 mm strip grid (per-contact
+`kp_patch_from_profiles` + `kp_normal_force`, as before issue 12); `window` uses
+`normal.kp_contacts` (strips and polar radii on a +-`DEFAULT_WINDOW` window, the batch
+recomputed on the full grid only if a patch reaches the window); `ratio` is window over
+Hertzian. Per batch, the search alone is timed cold (coarse scan) and warm-started from
+the solution of a state 1 um away (`find_contacts(..., guess=...)`).
 """
 
 from __future__ import annotations
@@ -31,7 +38,7 @@ import wheelrail_jax  # noqa: F401
 from wheelrail_jax.detection import find_contacts
 from wheelrail_jax.geometry import WheelsetGeometry, WheelsetState
 from wheelrail_jax.materials import Material
-from wheelrail_jax.normal._kp import kp_normal_force
+from wheelrail_jax.normal._kp import DEFAULT_WINDOW, kp_contacts, kp_normal_force
 from wheelrail_jax.patch._hertz import hertz_ellipse_from_penetration
 from wheelrail_jax.patch._kp import kp_patch_from_profiles
 from wheelrail_jax.patch._sdec import sdec_parameters
@@ -77,6 +84,43 @@ def nonhertz_normal(geometry, track, c, ds, dtheta, scaling="constant"):
     return outputs
 
 
+def nonhertz_window(geometry, track, c, ds, dtheta, scaling="constant"):
+    delta = jnp.where(c.in_contact, c.penetration, 0.0)
+    wmap = profile_to_patch_map(c.frame, c.wheel_axes)
+    rmap = profile_to_patch_map(c.frame, c.rail_axes)
+    outputs = []
+    for k, zone in enumerate(geometry.wheel_zones):
+        args = (c.wheel_y[..., k], c.rail_y[..., k], wmap[..., k, :, :], rmap[..., k, :, :],
+                delta[..., k], c.rolling_radius_q[..., k])
+        flat = [a.reshape((-1,) + a.shape[len(delta.shape) - 1:]) for a in args]
+        patch, normal = kp_contacts(zone, track.rail, *flat, material=MATERIAL, ds=ds,
+                                    max_half_width=0.02, dtheta=math.radians(dtheta),
+                                    scaling=scaling, window=DEFAULT_WINDOW)
+        sdec = sdec_parameters(patch)
+        outputs.append((normal.force, sdec.a, sdec.b))
+    return outputs
+
+
+def time_search(geometry, track, state, repeats):
+    """Microseconds per call of the cold and the warm-started search (minimum)."""
+    near = WheelsetState(y=state.y + 1e-6, z=state.z, roll=state.roll)
+    cold = jax.jit(lambda s: find_contacts(geometry, track, s))
+    warm = jax.jit(lambda s, g: find_contacts(geometry, track, s, guess=g))
+    guess = cold(near).unknowns
+    jax.block_until_ready(cold(state))
+    out = warm(state, guess)
+    jax.block_until_ready(out)
+    times = {}
+    for name, call in (("cold", lambda: cold(state)), ("warm", lambda: warm(state, guess))):
+        best = math.inf
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            jax.block_until_ready(call())
+            best = min(best, time.perf_counter() - t0)
+        times[name] = best
+    return times, bool(jnp.all(out.warm_start))
+
+
 def chain(first, second):
     """Run two compiled stages back to back (the search, then the normal model)."""
     return lambda x: second(first(x))
@@ -103,31 +147,43 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--batches", type=int, nargs="+", default=[1, 16, 256])
+    parser.add_argument("--quick", action="store_true", help="only 0.2 mm / 5 deg")
     args = parser.parse_args(argv)
+    combos = [(2e-4, 5.0, "constant")] if args.quick else COMBINATIONS
 
     geometry = WheelsetGeometry.build(split_tread_flange(wheel_profile("s1002")), nominal_radius=0.46)
     track = tangent_track(rail_profile("uic60", 1 / 40))
     print(f"device: {jax.devices()[0].device_kind} ({jax.default_backend()})")
     print("batch = wheelset states; contacts = 4 x batch; times in us per contact (minimum)")
-    header = f"{'contacts':>8} {'ds mm':>6} {'dth deg':>7} {'nonhertz us':>12} {'hertz us':>9} " \
-             f"{'ratio':>7} {'compile s':>9}"
+    header = f"{'contacts':>8} {'ds mm':>6} {'dth deg':>7} {'full us':>9} {'window us':>9} " \
+             f"{'hertz us':>9} {'ratio':>6} {'compile s':>9}"
     print(header)
     for batch in args.batches:
         shift = jnp.linspace(0.0, 4e-3, batch)
         rigid = rigid_contact(geometry, track, shift)
         state = WheelsetState(y=shift, z=rigid.z - 2e-5, roll=rigid.roll)
         contacts = 4 * batch
+        times, warm_used = time_search(geometry, track, state, args.repeats)
+        print(f"{contacts:8d} search: cold {times['cold'] / contacts * 1e6:.2f} us, warm "
+              f"{times['warm'] / contacts * 1e6:.2f} us per contact"
+              + ("" if warm_used else " (warm start fell back)"), flush=True)
         find = jax.jit(lambda s: search(geometry, track, s))
         hertz = chain(find, jax.jit(hertz_normal))
         compile_time(hertz, state)
-        for ds, dth, scaling in COMBINATIONS:
+        for ds, dth, scaling in combos:
             kp = jax.jit(lambda c, ds=ds, dth=dth, sc=scaling:
                          nonhertz_normal(geometry, track, c, ds, dth, sc))
-            fun = chain(find, kp)
-            compile_s = compile_time(fun, state)
+            kpw = jax.jit(lambda c, ds=ds, dth=dth, sc=scaling:
+                          nonhertz_window(geometry, track, c, ds, dth, sc))
+            fun, funw = chain(find, kp), chain(find, kpw)
+            compile_time(fun, state)
+            compile_s = compile_time(funw, state)
             t_kp, t_hertz = interleaved(fun, hertz, state, repeats=args.repeats)
-            print(f"{contacts:8d} {ds * 1e3:6.1f} {dth:7.1f} {t_kp / contacts * 1e6:12.2f} "
-                  f"{t_hertz / contacts * 1e6:9.2f} {t_kp / t_hertz:7.1f} {compile_s:9.2f}"
+            t_kpw, t_hertz2 = interleaved(funw, hertz, state, repeats=args.repeats)
+            t_hertz = min(t_hertz, t_hertz2)
+            print(f"{contacts:8d} {ds * 1e3:6.1f} {dth:7.1f} {t_kp / contacts * 1e6:9.2f} "
+                  f"{t_kpw / contacts * 1e6:9.2f} {t_hertz / contacts * 1e6:9.2f} "
+                  f"{t_kpw / t_hertz:6.1f} {compile_s:9.2f}"
                   + ("" if scaling == "constant" else f" ({scaling})"), flush=True)
 
 

@@ -299,3 +299,53 @@ def test_damped_force_calibrated_law_restitutes_e():
     state = DampingState(jnp.array([0.2]))
     out = kp_damped_normal_force(jnp.array([1000.0]), jnp.array([0.1]), state, e, law="calibrated")
     np.testing.assert_allclose(out, [1000 * (1 + chi * 0.5)], rtol=1e-12)
+
+
+@pytest.mark.parametrize("scaling", ["constant", "ellipticity"])
+def test_window_gives_the_full_grid_results(scaling):
+    """Spheres of patch radius 3-14 mm at ds = 0.2 mm: `kp_contacts` on a 10 mm window
+    (with its fall back to the full +-20 mm grid for the batch holding the large patch),
+    and the per-contact window for the patch that fits, give the full grid's force, p0,
+    extents, area and length; a patch beyond the full grid stays flagged `truncated`."""
+    from wheelrail_jax.normal._kp import kp_contacts
+    from wheelrail_jax.patch._sdec import sdec_parameters
+
+    wheel, rail = _sphere_profiles()
+    ds, half = 2e-4, 0.02
+
+    def full(deltas):
+        def one(d):
+            patch = kp_patch_from_profiles(wheel, rail, 0.0, 0.0, FLAT, FLAT, d, R0, 0.5, ds=ds,
+                                           max_half_width=half, scaling=scaling)
+            return patch, kp_normal_force(patch, MATERIAL, dtheta=math.radians(5.0))
+        return jax.vmap(one)(deltas)
+
+    def windowed(deltas):
+        n = deltas.shape[0]
+        return kp_contacts(wheel, rail, jnp.zeros(n), jnp.zeros(n), jnp.broadcast_to(FLAT, (n, 2, 2)),
+                           jnp.broadcast_to(FLAT, (n, 2, 2)), deltas, jnp.full(n, R0), 0.5,
+                           MATERIAL, ds=ds, max_half_width=half, dtheta=math.radians(5.0),
+                           scaling=scaling, window=0.01)
+
+    small = jnp.array([2e-5, 5e-5, 1e-4])  # patch radii about 3, 4.8, 6.8 mm
+    large = jnp.array([2e-5, 4e-4])  # 13.6 mm: beyond the window
+    for deltas in (small, large):
+        ref_patch, ref = full(deltas)
+        patch, normal = jax.jit(windowed)(deltas)
+        assert patch.y.shape[-1] == 101
+        assert not bool(jnp.any(normal.truncated))
+        for a, b in ((normal.force, ref.force), (normal.p0, ref.p0),
+                     (patch.width, ref_patch.width), (patch.area, ref_patch.area),
+                     (patch.length, ref_patch.length), (patch.y_upper, ref_patch.y_upper),
+                     (sdec_parameters(patch).a, sdec_parameters(ref_patch).a)):
+            np.testing.assert_allclose(a, b, rtol=1e-12)
+    # Per contact, the window alone flags the patch that outgrows it.
+    patch = kp_patch_from_profiles(wheel, rail, 0.0, 0.0, FLAT, FLAT, 4e-4, R0, 0.5, ds=ds,
+                                   max_half_width=half, scaling=scaling, window=0.01)
+    assert bool(patch.truncated)
+    # Beyond the full grid (patch radius ~ 21 mm): flagged.
+    _, normal = jax.jit(windowed)(jnp.array([1e-4, 1e-3]))
+    assert bool(normal.truncated[1]) and not bool(normal.truncated[0])
+    with pytest.raises(ValueError, match="window"):
+        kp_patch_from_profiles(wheel, rail, 0.0, 0.0, FLAT, FLAT, 1e-4, R0, ds=ds,
+                               max_half_width=half, window=0.03)

@@ -18,7 +18,9 @@ from ._hertz import (
     lankarani_nikravesh_force,
 )
 from ._kp import (
+    DEFAULT_WINDOW,
     KPNormal,
+    kp_contacts,
     kp_damped_normal_force,
     kp_normal_force,
     kp_pressure,
@@ -37,7 +39,9 @@ __all__ = [
     "LankaraniNikravesh",
     "hertz_normal_force",
     "lankarani_nikravesh_force",
+    "DEFAULT_WINDOW",
     "KPNormal",
+    "kp_contacts",
     "kp_damped_normal_force",
     "kp_normal_force",
     "kp_pressure",

@@ -41,17 +41,31 @@ import jax
 import jax.numpy as jnp
 
 from ..materials import Material
-from ..patch._kp import KPPatch, interpolate_on_strips, sqrt_linear_integral
+from ..patch._kp import (
+    DEFAULT_EPSILON,
+    KPPatch,
+    interpolate_on_strips,
+    kp_patch_from_profiles,
+    sqrt_linear_integral,
+)
+from ..patch._strips import DEFAULT_NEWTON_ITERATIONS
 from ._damping import DampingState, damping_factor, reference_velocity
 
 __all__ = [
+    "DEFAULT_WINDOW",
     "KPNormal",
     "kp_angle_count",
+    "kp_contacts",
     "kp_radius_count",
     "kp_normal_force",
     "kp_pressure",
     "kp_damped_normal_force",
 ]
+
+
+# Half-width [m] of the strip window of `kp_contacts`: wheel tread patches near the bogie
+# load reach 5-8 mm from Q; wider patches make the batch fall back to the full grid.
+DEFAULT_WINDOW = 0.01
 
 
 def kp_angle_count(dtheta: float) -> int:
@@ -192,3 +206,75 @@ def kp_damped_normal_force(
     reference = reference_velocity(state.delta_dot_max, delta_dot)
     factor = damping_factor(delta_dot, reference, restitution, law)
     return jnp.maximum(elastic_force * factor, 0.0)
+
+
+def kp_contacts(
+    wheel,
+    rail,
+    wheel_y,
+    rail_y,
+    wheel_map,
+    rail_map,
+    delta,
+    rolling_radius,
+    epsilon=DEFAULT_EPSILON,
+    material: Material = Material(),
+    *,
+    ds: float = 1e-4,
+    max_half_width: float = 0.02,
+    dtheta: float = math.radians(5.0),
+    scaling: str = "constant",
+    window: float | None = DEFAULT_WINDOW,
+    iterations: int = DEFAULT_NEWTON_ITERATIONS,
+):
+    """KP patches (eq. 22-33) and normal forces (eq. 44-49) of a batch of contacts, on
+    patch-sized arrays.
+
+    Every contact is first evaluated on a strip window of half-width `window` around its
+    contact point (same strips y_i = i ds, polar radii up to the window, Delta r = ds): a
+    patch inside the window gives the same results as on the full grid. If any patch of
+    the batch reaches the window's end (strips or radii), the whole batch is recomputed on
+    the full `max_half_width` grid (one `lax.cond` on a scalar: under an outer `vmap` both
+    branches run); a patch reaching `max_half_width` is flagged `truncated` as before.
+
+    **Arguments:** as `patch.kp_patch_from_profiles` and `kp_normal_force`, with a leading
+    batch axis on `wheel_y`, `rail_y` (n,), `wheel_map`, `rail_map` (n, 2, 2), `delta`,
+    `rolling_radius` (n,); `epsilon` a scalar or (n,); `window` [m] (static; None or
+    >= `max_half_width`: the full grid only).
+
+    **Returns:** `(KPPatch, KPNormal)` with leading axis n. The patch's strip arrays (`y`,
+    `g_und`, `x_lead_sq`, `x_lead`, `inside`, `epsilon`) cover the window only; its scalar
+    fields (extents, area, x_L(0), length) and the force are those of the full grid.
+    """
+    wheel_y = jnp.asarray(wheel_y, dtype=jnp.float64)
+    if wheel_y.ndim != 1:
+        raise ValueError(f"kp_contacts takes a batch of contacts (n,), got shape {wheel_y.shape}")
+    eps = jnp.broadcast_to(jnp.asarray(epsilon, dtype=jnp.float64), wheel_y.shape)
+
+    def run(half_width):
+        def one(yw, yr, mw, mr, d, radius, e):
+            patch = kp_patch_from_profiles(
+                wheel, rail, yw, yr, mw, mr, d, radius, e, ds=ds, max_half_width=max_half_width,
+                iterations=iterations, scaling=scaling, window=half_width,
+            )
+            return patch, kp_normal_force(patch, material, dtheta=dtheta)
+
+        return jax.vmap(one)(wheel_y, rail_y, wheel_map, rail_map, delta, rolling_radius, eps)
+
+    if window is None or window >= max_half_width:
+        return run(max_half_width)
+    small = run(window)
+    m = small[0].y.shape[-1]
+
+    def full_grid():
+        patch, normal = run(max_half_width)
+        start = (patch.y.shape[-1] - m) // 2
+        crop = lambda v: v[:, start:start + m]  # noqa: E731
+        return eqx.tree_at(
+            lambda p: (p.y, p.g_und, p.x_lead_sq, p.x_lead, p.inside, p.epsilon),
+            patch,
+            tuple(crop(v) for v in (patch.y, patch.g_und, patch.x_lead_sq, patch.x_lead,
+                                     patch.inside, patch.epsilon)),
+        ), normal
+
+    return jax.lax.cond(jnp.any(small[1].truncated), full_grid, lambda: small)

@@ -134,8 +134,9 @@ class KPPatch(eqx.Module):
     - `epsilon`: KP scaling on every strip [-], `(..., n)` (constant, or eps(y) with the
       ellipticity scaling); the patch is where g_und < epsilon delta.
     - `in_contact`: bool, delta > 0 and a non-empty patch.
-    - `truncated`: bool, the patch reaches the end of the strip array (wider than the
-      maximum patch width): its extent, force and SDEC are then underestimated.
+    - `truncated`: bool, the patch (or, with the ellipticity scaling, its eps0 = 0.5
+      patch) reaches the end of the strip array (wider than the maximum patch width): its
+      extent, force and SDEC are then underestimated.
     - `off_profile`: bool, a patch strip used a profile's tangent extension (the patch
       reaches beyond a profile's tabulated end).
     - `ds`: strip width [m] (static).
@@ -180,6 +181,11 @@ def ellipticity_epsilon(y_strips, g_und, delta, rolling_radius, *, ds: float):
     **Returns:** eps(y) [-], shape `(2n + 1,)`, in [0, 1]; eps0 = 0.5 everywhere without
     contact. Continuous in every input (the eps0 patch has limiting strips too).
     """
+    return _ellipticity_epsilon(y_strips, g_und, delta, rolling_radius, ds)[0]
+
+
+def _ellipticity_epsilon(y_strips, g_und, delta, rolling_radius, ds):
+    """`ellipticity_epsilon` and whether its eps0 patch reached the end of the strips."""
     delta = jnp.asarray(delta, dtype=jnp.float64)
     base = limiting_strips(y_strips, _EPSILON_HERTZ * delta - g_und, ds)
     half = 0.5 * (base.y_upper - base.y_lower)
@@ -196,7 +202,7 @@ def ellipticity_epsilon(y_strips, g_und, delta, rolling_radius, *, ds: float):
     eps_y = lateral * n**2 / approach
     b = n * jnp.sqrt(safe_delta / approach)
     eps = jnp.clip(eps_x - (eps_x - eps_y) * ((y_strips - y_mid) / b) ** 2, 0.0, 1.0)
-    return jnp.where(ok, eps, _EPSILON_HERTZ)
+    return jnp.where(ok, eps, _EPSILON_HERTZ), ok & base.truncated
 
 
 def kp_patch(
@@ -235,8 +241,9 @@ def kp_patch(
     if scaling == "constant":
         check_range("KP scaling epsilon", epsilon, 0.0, 1.0, low_open=True)
         eps = jnp.broadcast_to(jnp.asarray(epsilon, dtype=jnp.float64), g_und.shape)
+        base_truncated = False
     else:
-        eps = ellipticity_epsilon(y_strips, g_und, delta, rolling_radius, ds=ds)
+        eps, base_truncated = _ellipticity_epsilon(y_strips, g_und, delta, rolling_radius, ds)
     h = eps * delta - g_und
     ext = limiting_strips(y_strips, h, ds, limiting)
     two_r = 2.0 * rolling_radius
@@ -271,10 +278,23 @@ def kp_patch(
         rolling_radius=jnp.asarray(rolling_radius, dtype=jnp.float64),
         epsilon=eps,
         in_contact=in_contact,
-        truncated=in_contact & ext.truncated,
+        truncated=in_contact & (ext.truncated | base_truncated),
         off_profile=in_contact & off,
         ds=float(ds),
     )
+
+
+def _window(ds: float, max_half_width: float, window) -> float:
+    """The strip window's half-width [m]; validated (static)."""
+    if window is None:
+        return float(max_half_width)
+    window = float(window)
+    if not (10.0 * ds <= window <= max_half_width):
+        raise ValueError(
+            f"strip window {window} m must lie in [10 ds, max_half_width] = "
+            f"[{10.0 * ds}, {max_half_width}] m"
+        )
+    return window
 
 
 def kp_patch_from_profiles(
@@ -293,6 +313,7 @@ def kp_patch_from_profiles(
     iterations: int = DEFAULT_NEWTON_ITERATIONS,
     limiting: bool = True,
     scaling: str = "constant",
+    window: float | None = None,
 ) -> KPPatch:
     """Strips (eq. 22-31) and KP patch (eq. 32) in one call, for one contact.
 
@@ -308,11 +329,17 @@ def kp_patch_from_profiles(
       20 mm: the maximum patch width is 40 mm); a patch reaching it is flagged `truncated`.
     - `iterations`: Newton iterations for eq. 25/29 (static).
     - `limiting`, `scaling`: static, see `kp_patch`.
+    - `window`: static half-width [m] of the strip window actually evaluated (default
+      `max_half_width`): the strips are the same grid `y_i = i ds`, only fewer of them,
+      so a patch inside the window gives the same results as on the full grid (the patch
+      is the strip run containing Q plus the limiting strips, eq. 32 and Fig. 6). A patch
+      reaching the window's end is flagged `truncated`; `normal.kp_contacts` then
+      recomputes the batch on the full `max_half_width` grid.
 
     **Returns:** `KPPatch`.
     """
     strip_count(ds, max_half_width)
-    y = strip_grid(ds, max_half_width)
+    y = strip_grid(ds, _window(ds, max_half_width, window))
     g_und, on_profiles = undeformed_distance(
         wheel, rail, wheel_y, rail_y, wheel_map, rail_map, y, iterations
     )
