@@ -29,8 +29,6 @@ from __future__ import annotations
 import enum
 import functools
 import math
-import os
-import pathlib
 
 import equinox as eqx
 import jax
@@ -58,6 +56,7 @@ from .patch import (
     sdec_parameters,
 )
 from .tangential import Polach, kbtnh_forces
+from .tables_location import find_kbtnh_table
 from .track import RailDatabase
 
 __all__ = [
@@ -72,7 +71,6 @@ __all__ = [
     "static_contact",
     "StaticSolution",
     "default_kbtnh_table",
-    "DEFAULT_KBTNH_TABLE",
 ]
 
 
@@ -131,9 +129,6 @@ def _optional_enum(kind):
 # and decay out of contact [s].
 DAMPING_RISE_TIME = 1e-5
 DAMPING_RESET_TIME = 1e-3
-# The shipped table (tables/README.md): the paper's grid extended to g = 0.1 ... 10.
-DEFAULT_KBTNH_TABLE = pathlib.Path(__file__).resolve().parents[1] / "tables" / "kbtnh_extended_exact.npz"
-KBTNH_TABLE_ENV = "WHEELRAIL_KBTNH_TABLE"
 
 
 @functools.lru_cache(maxsize=4)
@@ -147,21 +142,12 @@ def default_kbtnh_table(path=None):
     """The KBTNH table used by the non-Hertzian method (loaded once per file, cached).
 
     **Arguments:** `path`: optional table file; default `$WHEELRAIL_KBTNH_TABLE` when set,
-    else the shipped `tables/kbtnh_extended_exact.npz` next to the package.
+    else the table shipped inside the package (`tables_location.find_kbtnh_table`).
 
-    **Returns:** `tables.KbtnhTable`. A missing file raises OSError naming the path and
-    the ways to provide one.
+    **Returns:** `tables.KbtnhTable`. A missing file raises FileNotFoundError naming the
+    path and the ways to provide one.
     """
-    if path is None:
-        path = os.environ.get(KBTNH_TABLE_ENV) or DEFAULT_KBTNH_TABLE
-    path = pathlib.Path(path).expanduser().resolve()
-    if not path.is_file():
-        raise OSError(
-            f"KBTNH table {path} not found: pass a table (ContactModel(kbtnh_table=...), "
-            f"wheelrail static --kbtnh-table PATH), set ${KBTNH_TABLE_ENV}, generate one with "
-            "`wheelrail tables generate`, or use tangential='polach'"
-        )
-    return _load_table_cached(str(path))
+    return _load_table_cached(str(find_kbtnh_table(path)))
 
 
 class ContactModel(eqx.Module):
