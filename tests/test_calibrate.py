@@ -152,7 +152,7 @@ def test_recovers_epsilon_from_synthetic_static_data(tmp_path, capsys):
     exact = np.asarray(static_model_values(model, geometry, track, data, {"epsilon": 0.55}))
     noisy = exact * (1.0 + 0.003 * np.random.default_rng(7).standard_normal(exact.size))
     path = tmp_path / "measured.csv"
-    path.write_text(COLUMNS + "".join(f"{s},{y},{w},left,{q},{v!r}\n"
+    path.write_text(COLUMNS + "".join(f"{s},{y},{w},left,{q},{float(v)!r}\n"
                                       for (s, y, w, _, q), v in zip(rows, noisy)))
     out = tmp_path / "calib"
     code = main(["calibrate", "static", "--data", str(path), "--params", "epsilon=0.70",
