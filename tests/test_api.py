@@ -14,4 +14,4 @@ def test_cli_lists_every_subcommand():
 
     parser = build_parser()
     choices = next(a for a in parser._actions if a.dest == "command").choices
-    assert set(choices) == {"geometry", "creep", "static", "tables", "demo"}
+    assert set(choices) == {"geometry", "creep", "static", "tables", "simulate", "calibrate", "sweep", "demo"}
