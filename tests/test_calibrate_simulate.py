@@ -19,6 +19,7 @@ from wheelrail_jax.cli import main
 COLUMN = "ws1_left_tread_N_N"
 
 
+@pytest.mark.slow  # minutes of compilation: outside the 15-minute default suite
 def test_recovers_restitution_from_a_synthetic_wheelset_drop(tmp_path):
     from wheelrail_jax.simulate import load_scenario, with_values
 

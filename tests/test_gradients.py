@@ -39,6 +39,10 @@ from wheelrail_jax.geometry import WheelsetGeometry
 from wheelrail_jax.profiles import rail_profile, wheel_profile
 from wheelrail_jax.track import tangent_track
 
+# Minutes of compilation (jacfwd/jacrev through the loaded non-Hertzian solve): outside the
+# 15-minute default suite.
+pytestmark = pytest.mark.slow
+
 OUTPUTS = ("penetration", "normal_force", "length", "width", "area", "max_pressure", "fx", "fy")
 P0 = np.array([0.55, 0.3, 0.0])
 SCALE = np.array([1.0, 0.3, 1e-3])

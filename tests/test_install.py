@@ -95,6 +95,7 @@ def test_wheel_ships_tables_and_static_nonhertz_runs(installed):
         assert carried == pytest.approx(10000.0, rel=5e-3)
 
 
+@pytest.mark.slow  # minutes of compilation: outside the 15-minute default suite
 def test_wheel_simulate_runs(installed):
     bindir, env, work = installed
     if "simulate" not in _run([str(bindir / "wheelrail"), "--help"], work, env):

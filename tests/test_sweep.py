@@ -83,6 +83,7 @@ def test_study_expansion_and_bad_configs(tmp_path):
             load_study(path)
 
 
+@pytest.mark.slow  # minutes of compilation: outside the 15-minute default suite
 def test_static_batch_matches_static_contact(reference):
     """The vmapped load balance gives static_contact's solution case by case."""
     from wheelrail_jax.contact import ContactModel, static_contact
@@ -114,6 +115,7 @@ def test_static_batch_matches_static_contact(reference):
     assert t["left_penetration_m"][k] == pytest.approx(float(out["penetration"][1, 0]), rel=1e-10)
 
 
+@pytest.mark.slow  # minutes of compilation: outside the 15-minute default suite
 def test_four_forced_host_devices_give_the_same_numbers(reference, tmp_path):
     path, summary = reference
     code = textwrap.dedent(f"""
@@ -135,6 +137,7 @@ def test_four_forced_host_devices_give_the_same_numbers(reference, tmp_path):
         np.testing.assert_allclose(got[m], ref[m], rtol=1e-10, atol=1e-15, err_msg=m)
 
 
+@pytest.mark.slow  # minutes of compilation: outside the 15-minute default suite
 def test_dask_one_and_two_workers_give_the_same_numbers(reference, tmp_path):
     path, summary = reference
     ref, _ = _numbers(summary.table)
@@ -148,6 +151,7 @@ def test_dask_one_and_two_workers_give_the_same_numbers(reference, tmp_path):
             np.testing.assert_allclose(got[m], ref[m], rtol=1e-10, atol=1e-15, err_msg=m)
 
 
+@pytest.mark.slow  # minutes of compilation: outside the 15-minute default suite
 def test_interrupted_sweep_resumes_and_failures_are_recorded(reference, tmp_path, capsys):
     """Part of the study, then the whole: the rerun computes only the rest (its records of
     the first part stay untouched); a case whose wheel profile does not exist fails alone
