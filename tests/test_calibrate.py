@@ -128,6 +128,7 @@ def test_cli_rejects_unknown_parameter(tmp_path, capsys):
     assert code == 2 and "stiffness" in capsys.readouterr().err
 
 
+@pytest.mark.slow  # minutes of compilation: outside the 15-minute default suite
 def test_recovers_epsilon_from_synthetic_static_data(tmp_path, capsys):
     """Data: penetration, patch length, width and area of the left wheel at three shifts,
     made by the non-Hertzian model at eps = 0.55 with 0.3 % noise; start 0.70 (27 % away);
