@@ -156,7 +156,7 @@ def test_penetration_rate_is_the_search_derivative(geometry):
     """The penetration rate used for damping equals the time derivative of the searched
     penetration (forward-mode derivative of `find_contacts`) along the motion."""
     track = wr.tangent_track(wr.uic50(cant=0.05))
-    x0 = jnp.array([0.0, 2e-3, 0.43 - 3e-5, 1e-3, 2e-3, 0.3])
+    x0 = jnp.array([0.0, 5e-4, 0.4297 - 5e-5, 0.0, 2e-3, 0.3])
     xdot = jnp.array([10.0, 0.05, -0.02, 0.01, -0.02, 10.0 / 0.43])
 
     def penetration(x):
@@ -172,6 +172,6 @@ def test_penetration_rate_is_the_search_derivative(geometry):
     res = wr.evaluate_contacts(wr.ContactModel(), geometry, track, st, xdot[:3], omega,
                                damping=wr.DampingState.zeros((2, 2)))
     active = np.asarray(res.in_contact)
-    assert active.sum() >= 2
+    assert active[:, 0].all()  # both treads
     np.testing.assert_allclose(np.asarray(res.penetration_rate)[active], np.asarray(d_dot)[active], rtol=1e-6,
                                atol=1e-9)
