@@ -43,7 +43,7 @@ from .materials import Material
 from .normal import (
     DampingState,
     damping_factor,
-    kp_contacts,
+    kp_normal_force,
     reference_velocity,
     reference_velocity_rate,
 )
@@ -51,6 +51,7 @@ from .patch import (
     DEFAULT_EPSILON,
     KPPatch,
     hertz_ellipse_from_penetration,
+    kp_patch_from_profiles,
     profile_to_patch_map,
     sdec_parameters,
 )
@@ -267,16 +268,20 @@ class ContactResult(eqx.Module):
 
 
 def _nonhertz_zone(model: ContactModel, zone_profile, rail_profile, contacts: ContactPoints):
-    """KP patch, force and SDEC for one zone; `contacts` leaves have one leading axis. The
-    strips and radii cover a window around the contact point, with the full grid as
-    fallback for the whole batch when a patch reaches it (`normal.kp_contacts`)."""
+    """KP patch, force and SDEC for one zone; `contacts` leaves have one leading axis."""
     wheel_map = profile_to_patch_map(contacts.frame, contacts.wheel_axes)
     rail_map = profile_to_patch_map(contacts.frame, contacts.rail_axes)
     delta = jnp.where(contacts.in_contact, contacts.penetration, 0.0)
-    return kp_contacts(
-        zone_profile, rail_profile, contacts.wheel_y, contacts.rail_y, wheel_map, rail_map, delta,
-        contacts.rolling_radius_q, model.epsilon, model.material, ds=model.ds,
-        max_half_width=model.max_half_width, dtheta=model.dtheta, scaling=model.kp_scaling.value,
+
+    def one(yw, yr, mw, mr, d, radius):
+        patch = kp_patch_from_profiles(
+            zone_profile, rail_profile, yw, yr, mw, mr, d, radius, model.epsilon,
+            ds=model.ds, max_half_width=model.max_half_width, scaling=model.kp_scaling.value,
+        )
+        return patch, kp_normal_force(patch, model.material, dtheta=model.dtheta)
+
+    return jax.vmap(one)(
+        contacts.wheel_y, contacts.rail_y, wheel_map, rail_map, delta, contacts.rolling_radius_q
     )
 
 
