@@ -86,7 +86,9 @@ def test_wheel_ships_tables_and_static_nonhertz_runs(installed):
                              "--vertical-load", "10000", "--json"], work, env))
     wheelset = out["wheelset"]
     assert wheelset["converged"] and wheelset["tangential"] == "kbtnh"
-    assert wheelset["kbtnh_table"]["grid"] == "extended"  # the shipped table was found
+    # The shipped table was found: it merges the extended grid's g <= 4 slabs with the
+    # regenerated g >= 5 slabs (tables/README.md).
+    assert wheelset["kbtnh_table"]["grid"] == "merged"
     # Equilibrium, independent of the solver's own residual: on a centred wheelset the
     # vertical load is carried by the normal forces, N cos(contact angle) per wheel.
     for side in ("left", "right"):

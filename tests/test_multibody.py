@@ -115,13 +115,15 @@ def test_suspension_conserves_energy(geometry):
     np.testing.assert_allclose(energy, energy[0], rtol=1e-8)
 
 
-def _drop(model, e, steps=600):
-    """Vertical velocities of a wheelset dropped 0.3 mm on the rails (no friction)."""
+def _drop(model, e, speed, gap=1e-4, steps=600):
+    """Vertical velocities and heights of a wheelset falling at `speed` [m/s] onto the
+    rails from `gap` [m] above its zero-load height (no friction, no gravity)."""
     model = eqx.tree_at(lambda m: m.contact.restitution, model, jnp.asarray(e))
     q = np.zeros((1, 6))
-    q[0, 2] = float(model.heights[0]) + 3e-4
+    q[0, 2] = float(model.heights[0]) + gap
     qd = np.zeros((1, 6))
     qd[0, 0] = 10.0
+    qd[0, 2] = -speed
     qd[0, 5] = 10.0 / 0.43
     y0 = MotionState(jnp.asarray(q), jnp.asarray(qd), jnp.zeros((1, 2, 2)))
     ts = jnp.linspace(0.0, 0.018, steps)
@@ -134,22 +136,27 @@ _solve = eqx.filter_jit(lambda m, y, ts: solve(m, y, ts, rtol=1e-9, atol=1e-11))
 
 
 def test_drop_restitution(geometry):
-    """A frictionless wheelset drop: with e = 1 the rebound velocity equals the impact
-    velocity; with the calibrated damping law it is e times the impact velocity (eq. 43
-    restitution definition, both contacts acting together)."""
+    """A frictionless wheelset falling onto the rails without gravity, so that the impact
+    is isolated: with e = 1 it leaves with the impact velocity (no energy lost); with the
+    calibrated damping law with e times it (the law's restitution definition, both
+    contacts acting together)."""
     track = wr.tangent_track(wr.uic50(cant=0.05), length=60.0, s_start=-10.0)
     contact = wr.ContactModel(method="hertz", friction=1e-9, damping_law="calibrated", restitution=1.0)
     rigid = wr.rigid_contact(geometry, track, jnp.asarray(0.0), jnp.asarray(0.0))
     model = build_vehicle("wheelset", VehicleParameters(), geometry, track, contact,
-                          wheelset_height=float(rigid.z))
-    v_impact = -np.sqrt(2 * 9.81 * 3e-4)
+                          wheelset_height=float(rigid.z), gravity=0.0)
+    v_impact = np.sqrt(2 * 9.81 * 3e-4)  # a 0.3 mm fall
+    nominal = float(rigid.z)  # contact begins and ends at the zero-load height
     for e in (1.0, 0.75):
-        zd, z = _drop(model, e)
-        first = np.argmax(z < z[0] - 3e-4)  # first contact at the nominal height
-        np.testing.assert_allclose(zd[first - 1], v_impact, rtol=2e-2)
-        rebound = zd[first:][np.argmax(zd[first:] > 0):]
-        leaving = np.max(rebound[: len(rebound) // 3])
-        np.testing.assert_allclose(leaving / -v_impact, e, rtol=1.5e-2)
+        zd, z = _drop(model, e, v_impact)
+        first = np.argmax(z < nominal)
+        assert first > 0 and np.all(zd[:first] == pytest.approx(-v_impact, rel=1e-9))
+        last = first + np.argmax(z[first:] > nominal)
+        assert last > first, "the wheelset did not leave the rails"
+        weight = (nominal - z[last - 1]) / (z[last] - z[last - 1])
+        leaving = zd[last - 1] + weight * (zd[last] - zd[last - 1])
+        np.testing.assert_allclose(leaving / v_impact, e, rtol=1e-2)
+        assert np.all(zd[last:] == pytest.approx(leaving, rel=1e-2))  # free flight after
 
 
 def test_penetration_rate_is_the_search_derivative(geometry):

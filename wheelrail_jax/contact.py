@@ -109,19 +109,20 @@ class DampingLaw(str, enum.Enum):
     CALIBRATED = "calibrated"
 
 
-def _enum(kind):
+def _enum(kind, field):
     def convert(value):
         try:
             return kind(value)
         except ValueError:
             choices = ", ".join(repr(m.value) for m in kind)
-            raise ValueError(f"{kind.__name__} must be one of {choices}, got {value!r}") from None
+            raise ValueError(f"ContactModel.{field} must be one of {choices} "
+                             f"({kind.__name__}), got {value!r}") from None
 
     return convert
 
 
-def _optional_enum(kind):
-    convert = _enum(kind)
+def _optional_enum(kind, field):
+    convert = _enum(kind, field)
     return lambda value: None if value is None else convert(value)
 
 
@@ -186,20 +187,20 @@ class ContactModel(eqx.Module):
     - `damping_law`: static `DampingLaw` (default the paper's Lankarani-Nikravesh form).
     """
 
-    method: Method = eqx.field(static=True, default=Method.HERTZ, converter=_enum(Method))
+    method: Method = eqx.field(static=True, default=Method.HERTZ, converter=_enum(Method, "method"))
     material: Material = Material()
     friction: jax.Array = eqx.field(converter=jnp.asarray, default=0.3)
     epsilon: jax.Array = eqx.field(converter=jnp.asarray, default=DEFAULT_EPSILON)
-    kp_scaling: KPScaling = eqx.field(static=True, default=KPScaling.CONSTANT, converter=_enum(KPScaling))
+    kp_scaling: KPScaling = eqx.field(static=True, default=KPScaling.CONSTANT, converter=_enum(KPScaling, "kp_scaling"))
     ds: float = eqx.field(static=True, default=1e-4)
     dtheta: float = eqx.field(static=True, default=math.radians(5.0))
     max_half_width: float = eqx.field(static=True, default=0.02)
-    tangential: CreepLaw | None = eqx.field(static=True, default=None, converter=_optional_enum(CreepLaw))
+    tangential: CreepLaw | None = eqx.field(static=True, default=None, converter=_optional_enum(CreepLaw, "tangential"))
     kbtnh_table: object = None
     polach: Polach = Polach()
     restitution: jax.Array = eqx.field(converter=jnp.asarray, default=1.0)
     damping_law: DampingLaw = eqx.field(
-        static=True, default=DampingLaw.LANKARANI_NIKRAVESH, converter=_enum(DampingLaw)
+        static=True, default=DampingLaw.LANKARANI_NIKRAVESH, converter=_enum(DampingLaw, "damping_law")
     )
 
     def __post_init__(self):
