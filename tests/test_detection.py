@@ -329,6 +329,7 @@ def test_poor_guess_falls_back(setup):
     assert bool(jnp.all(find_contacts(geometry, track, state, guess=good).warm_start))
 
 
+@pytest.mark.slow  # three minutes of compilation (jvp and grad of the warm path)
 def test_warm_start_gradients_match_finite_differences(setup):
     """Implicit derivatives through the warm-started path: forward (jvp, the simulation's
     penetration rate) and reverse mode (grad) of the tread and flange penetrations against

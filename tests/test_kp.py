@@ -301,7 +301,7 @@ def test_damped_force_calibrated_law_restitutes_e():
     np.testing.assert_allclose(out, [1000 * (1 + chi * 0.5)], rtol=1e-12)
 
 
-@pytest.mark.parametrize("scaling", ["constant", "ellipticity"])
+@pytest.mark.parametrize("scaling", ["constant", pytest.param("ellipticity", marks=pytest.mark.slow)])
 def test_window_gives_the_full_grid_results(scaling):
     """Spheres of patch radius 3-14 mm at ds = 0.2 mm: `kp_contacts` on a 10 mm window
     (with its fall back to the full +-20 mm grid for the batch holding the large patch),

@@ -10,7 +10,12 @@ from _mbench import parse_ref_out
 from wheelrail_jax.detection import find_contacts
 from wheelrail_jax.geometry import WheelsetGeometry, WheelsetState
 from wheelrail_jax.profiles import s1002, split_tread_flange, uic60
-from wheelrail_jax.rigid import equivalent_conicity, plot_contact_geometry, rigid_contact
+from wheelrail_jax.rigid import (
+    equivalent_conicity,
+    planar_contact_height,
+    plot_contact_geometry,
+    rigid_contact,
+)
 from wheelrail_jax.track import tangent_track
 
 R0 = 0.46
@@ -47,6 +52,17 @@ def test_rigid_geometry_against_reference_rows(rigid, shared_dir):
             sign = 1.0 if side == "left" else -1.0
             assert abs(sign * float(rigid.contact_angle[i, k]) - ref["contact_angle_tr_rad"]) < 1e-3
         assert abs(-float(rigid.delta_r[i]) * 1e3 - row["delta_r_mm"]) < 0.01
+
+
+def test_planar_height_matches_the_contact_search(setup, rigid):
+    """The cross-section construction on the host (`planar_contact_height`, no contact
+    equations) against `rigid_contact` (eq. 18 solved for both wheels) at zero yaw, on
+    tread and flange contacts: height and roll within 1 nm and 1 nrad."""
+    for k in range(0, len(SHIFTS), 4):
+        z, roll = planar_contact_height(*setup, float(SHIFTS[k]))
+        assert z == pytest.approx(float(rigid.z[k]), abs=1e-9), SHIFTS[k]
+        assert roll == pytest.approx(float(rigid.roll[k]), abs=1e-9), SHIFTS[k]
+    assert set(np.asarray(rigid.zone)[::4].ravel()) == {0, 1}  # both zones were checked
 
 
 def test_rigid_geometry_features(rigid):

@@ -106,8 +106,14 @@ def _check(c, ref, size_rel):
                 assert c[key] == pytest.approx(ref[key], rel=size_rel), key
 
 
+def _model_group(model):
+    """The cases of one model share its compilation (about 40 s; the solves take 0.1 s):
+    one xdist worker runs them (`--dist loadgroup` in pyproject.toml), each model on its own."""
+    return pytest.mark.xdist_group(f"mbench-{model}")
+
+
 def _left(case, model, marks=()):
-    return pytest.param(case, model, marks=marks, id=f"{model}-{case}")
+    return pytest.param(case, model, marks=[*marks, _model_group(model)], id=f"{model}-{case}")
 
 
 # Single tread patches: the left wheel except case 1 (y_ws = 0), where CONTACT's patch also
@@ -120,12 +126,6 @@ WIDE_KP = pytest.mark.xfail(strict=True, reason="constant-eps KP width 1.176 of 
 LEFT_CASES = [_left(case, m) for m in ("hertz", "nh-ellip") for case in range(2, 22)] + [
     _left(case, "nonhertz", WIDE_KP if case == 21 else ()) for case in range(2, 22)
 ]
-# The cases share one compilation per model (about 40 s each); the solves take 0.1 s. One
-# xdist worker runs them all (`--dist loadgroup` in pyproject.toml).
-MBENCH = pytest.mark.xdist_group("mbench")
-
-
-@MBENCH
 @pytest.mark.parametrize("case, model", LEFT_CASES)
 def test_manchester_left_tread(mbench, case, model):
     """Left wheel, 10 kN: penetration within 5 % of CONTACT's exact approach; for the
@@ -141,7 +141,7 @@ RIGHT_TREAD = [3, 4, 5, 6, 7, 8, 9, 10, 12, 13]
 
 def _right(case, model, failing):
     marks = [pytest.mark.xfail(strict=True, reason=failing[case])] if case in failing else []
-    return pytest.param(case, model, marks=marks, id=f"{model}-{case}")
+    return pytest.param(case, model, marks=[*marks, _model_group(model)], id=f"{model}-{case}")
 
 
 # Measured widths outside 15 % (`scripts/mbench_static.py`): the paper's KP is too wide on
@@ -153,7 +153,6 @@ RIGHT_FAILING = {
 }
 
 
-@MBENCH
 @pytest.mark.parametrize("case, model", [_right(c, m, RIGHT_FAILING.get(m, {}))
                                          for m in ("hertz", "nonhertz", "nh-ellip")
                                          for c in RIGHT_TREAD])
@@ -167,7 +166,7 @@ def test_manchester_right_tread(mbench, case, model):
     _check(c, refs["right"][case - 1], None if model == "hertz" else 0.15)
 
 
-@MBENCH
+@_model_group("nh-ellip")
 @pytest.mark.parametrize("case", range(14, 22))
 def test_manchester_right_flange_ellipticity(mbench, case):
     """Right wheel in flange contact (y_ws >= 6.5 mm): the ellipticity-scaled KP penetration
@@ -180,7 +179,7 @@ def test_manchester_right_flange_ellipticity(mbench, case):
     _check(c, refs["right"][case - 1], 0.15)
 
 
-@MBENCH
+@_model_group("nh-ellip")
 @pytest.mark.parametrize("record", ["left_case01", "left_case07", "left_case15",
                                     "right_case07", "right_case15", "right_y5"])
 def test_ellipticity_scaling_against_contact_kpec(shared_dir, mbench, record):

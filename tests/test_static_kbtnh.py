@@ -202,7 +202,7 @@ def mbench_kbtnh(shared_dir):
     track = tangent_track(rail_profile(prof / "MBench_UIC60_v3.prr"))
     g, nu = 82e9, 0.28
     model = ContactModel(method="nonhertz", material=Material(2 * g * (1 + nu), nu, g))
-    from wheelrail_jax.rigid import rigid_contact
+    from wheelrail_jax.rigid import planar_contact_height
 
     out = {}
     for case in (7, 15):
@@ -213,7 +213,7 @@ def mbench_kbtnh(shared_dir):
         # towards the track centre on the left; ours: wheel relative to rail, y_c likewise.
         xi, eta, phi = -pat["xi"], -pat["eta"], -pat["phi_per_mm"] * 1e3
         target = pat["Fn_N"]
-        z0 = float(rigid_contact(geometry, track, shift, yaw).z)
+        z0 = planar_contact_height(geometry, track, shift)[0]  # unyawed: a start only
 
         def solve(z, creep):
             return static_contact(model, geometry, track, shift=shift, yaw=yaw, height=z,
@@ -222,7 +222,7 @@ def mbench_kbtnh(shared_dir):
         def left_force(z):
             return float(solve(z, (xi, eta, phi)).normal_force[0, 0])
 
-        # CONTACT's roll differs from the rigid one: step down into contact, then secant.
+        # CONTACT's roll and yaw differ from the planar start: step down into contact, then secant.
         z = z0
         while left_force(z) < 0.3 * target:
             z -= 2e-5

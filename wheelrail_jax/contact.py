@@ -503,18 +503,19 @@ def _solve_load(model, geometry, track, q0, shift, yaw, load, velocity, angular_
     target = load ** (2.0 / 3.0)
 
     def residual(q, _):
-        fz = _vertical(model, geometry, track, q, shift, yaw, velocity, angular_velocity,
-                       override)[1]
+        res, fz = _vertical(model, geometry, track, q, shift, yaw, velocity, angular_velocity,
+                            override)
         pos = fz > 0
         root = jnp.where(pos, jnp.where(pos, fz, 1.0) ** (2.0 / 3.0), 0.0)
-        return (root - target) * 1e-3
+        return (root - target) * 1e-3, (q, res, fz)
 
     solver = optx.Newton(rtol=1e-10, atol=1e-9)
-    sol = optx.root_find(residual, solver, q0, max_steps=iterations, throw=False)
-    res, fz = _vertical(model, geometry, track, sol.value, shift, yaw, velocity,
-                        angular_velocity, override)
+    sol = optx.root_find(residual, solver, q0, max_steps=iterations, throw=False, has_aux=True)
+    # The unknowns and results of the last evaluation, one Newton step (below the
+    # tolerances) before `sol.value`: the pipeline is not compiled a second time.
+    q, res, fz = sol.aux
     ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.abs(fz - load) < 1e-3 * load)
-    return sol.value, res, fz, ok
+    return q, res, fz, ok
 
 
 def static_contact(
@@ -539,8 +540,10 @@ def static_contact(
     With `vertical_load` the height z and the roll angle are solved (optimistix Newton)
     so that the vertical contact force on each wheel (normal and tangential parts, summed
     over its zones) equals the load, as CONTACT does for the Manchester benchmark. The
-    unknowns start from the rigid contact geometry (`rigid.rigid_contact`) lowered by
-    20 um; the residual is written with F^(2/3), nearly linear in the penetration. Shift,
+    unknowns start from the zero-load geometry of the profiles' cross-sections
+    (`rigid.planar_contact_height`, nothing to compile) lowered by 20 um (more with yaw);
+    where that does not converge (a curved, canted or irregular track), from the contact
+    search's rigid geometry (`rigid.rigid_contact`); the residual is written with F^(2/3), nearly linear in the penetration. Shift,
     yaw, load and speeds are traced, so repeated calls compile once.
 
     **Arguments:**
@@ -558,7 +561,7 @@ def static_contact(
     **Returns:** `StaticSolution`.
     """
     _check_static_inputs(float(shift), float(yaw), vertical_load, height)
-    from .rigid import rigid_contact
+    from .rigid import planar_contact_height, rigid_contact
 
     velocity = jnp.array([float(speed), 0.0, 0.0])
     if angular_velocity is None:
@@ -584,11 +587,21 @@ def static_contact(
                                angular_velocity, override)
         converged = jnp.asarray(True)
     else:
-        rigid = rigid_contact(geometry, track, shift_a, yaw_a)
-        q0 = jnp.stack([rigid.z - 2e-5, rigid.roll])
+        load = jnp.asarray(float(vertical_load))
+        z0, roll0 = planar_contact_height(geometry, track, float(shift))
+        # The planar estimate ignores the yaw (tens of um high at 24 mrad in flange
+        # contact): start deeper in proportion.
+        q0 = jnp.array([z0 - 2e-5 - 4e-3 * abs(float(yaw)), roll0])
         q, res, fz, converged = _solve_load(
-            model, geometry, track, q0, shift_a, yaw_a, jnp.asarray(float(vertical_load)),
-            velocity, angular_velocity, override, iterations,
+            model, geometry, track, q0, shift_a, yaw_a, load, velocity, angular_velocity,
+            override, iterations,
         )
+        if not bool(converged):  # a curved, canted or irregular track: the exact start
+            rigid = rigid_contact(geometry, track, shift_a, yaw_a)
+            q0 = jnp.stack([rigid.z - 2e-5, rigid.roll])
+            q, res, fz, converged = _solve_load(
+                model, geometry, track, q0, shift_a, yaw_a, load, velocity,
+                angular_velocity, override, iterations,
+            )
     state = WheelsetState(y=shift, z=q[0], roll=q[1], yaw=yaw)
     return StaticSolution(state=state, result=res, vertical_force=fz, converged=converged)

@@ -12,6 +12,8 @@ difference `delta_r = r_left - r_right`, which is positive for a positive (leftw
 
 from __future__ import annotations
 
+import math
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -23,6 +25,7 @@ from .track import RailDatabase
 
 __all__ = [
     "centred_height",
+    "planar_contact_height",
     "RigidContact",
     "equivalent_conicity",
     "plot_contact_geometry",
@@ -190,6 +193,59 @@ def centred_height(geometry: WheelsetGeometry, track: RailDatabase, samples: int
     lateral = np.linspace(low, high, samples)
     rho = float(geometry.nominal_radius) + wheel.z_numpy(lateral - half)
     return float(np.max(rho - rail.z_numpy(lateral - offset)))
+
+
+def _touching_height(geometry: WheelsetGeometry, track: RailDatabase, shift: float,
+                     roll: float, sign: float, samples: int) -> float:
+    """Centre height [m] at which one wheel (`sign` +1 left, -1 right) of the unyawed
+    wheelset at lateral `shift` and `roll` touches its rail. The plane x = 0 contains the
+    axle, so it cuts each wheel along its generating profile, rotated by the roll: a
+    point at wheelset-lateral `p = sign (H/2 + y_w)` and height `v = -(r0 + z_w)` lies at
+    track-lateral `shift + p cos(roll) - v sin(roll)` and at `p sin(roll) + v cos(roll)`
+    above the centre (profile coordinates y to the field side, z down). The height is
+    the maximum over the profile of the rail top there minus that offset."""
+    half, offset = 0.5 * float(geometry.profile_distance), float(track.rail_offset)
+    rail = track.rail
+    cos, sin = math.cos(roll), math.sin(roll)
+    best = -math.inf
+    for wheel in geometry.wheel_zones:
+        y_w = np.linspace(wheel.y_min, wheel.y_max, samples)
+        p = sign * (half + y_w)
+        v = -(float(geometry.nominal_radius) + wheel.z_numpy(y_w))
+        lateral = shift + p * cos - v * sin
+        above = p * sin + v * cos
+        y_r = sign * lateral - offset
+        over = (y_r > rail.y_min) & (y_r < rail.y_max)
+        if np.any(over):
+            best = max(best, float(np.max(-rail.z_numpy(y_r[over]) - above[over])))
+    if not math.isfinite(best):
+        raise ValueError(f"at shift {shift} m no wheel zone lies over its rail")
+    return best
+
+
+def planar_contact_height(geometry: WheelsetGeometry, track: RailDatabase, shift: float,
+                          samples: int = 20_001, iterations: int = 12) -> tuple[float, float]:
+    """Zero-load height z [m] and roll [rad] of the unyawed wheelset at a lateral `shift`
+    [m] on level track, from the profiles' cross-sections on the host (no search, nothing
+    to compile; `_touching_height`): the roll (positive lowers the right wheel) at which
+    both wheels touch at the same centre height, by secant iterations. A start point for
+    load-equilibrium solvers (`contact.static_contact`); `rigid_contact` solves the
+    contact equations themselves, at any yaw."""
+
+    def heights(roll):
+        return (_touching_height(geometry, track, shift, roll, 1.0, samples),
+                _touching_height(geometry, track, shift, roll, -1.0, samples))
+
+    roll0, roll1 = 0.0, 1e-3
+    left, right = heights(roll0)
+    f0 = left - right
+    for _ in range(iterations):
+        left, right = heights(roll1)
+        f1 = left - right
+        if f1 == f0 or abs(roll1 - roll0) < 1e-10:
+            break
+        roll0, roll1, f0 = roll1, roll1 - f1 * (roll1 - roll0) / (f1 - f0), f1
+    return 0.5 * (left + right), roll1
 
 
 def _gauss_legendre(n: int):

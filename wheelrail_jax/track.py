@@ -110,19 +110,23 @@ class RailDatabase(eqx.Module):
     def s_end(self):
         return self.s_start + self.spacing * (self.num_nodes - 1)
 
-    def _hermite(self, values, slopes, s, derivatives: int = 0):
-        """Cubic Hermite interpolation on the grid along the last axis of `values`; with
-        `derivatives` = 2 also the first and second derivatives in `s`."""
+    def _segment(self, s):
+        """Interval index j and local coordinate t = (s - s_j) / spacing (outside the
+        database t < 0 or t > 1: linear extrapolation)."""
         u = (s - self.s_start) / self.spacing
         j = jnp.clip(jnp.floor(u), 0, self.num_nodes - 2).astype(jnp.int32)
-        t = u - j
+        return j, u - j
+
+    def _hermite_at(self, v0, v1, m0, m1, t, derivatives: int = 0):
+        """Cubic Hermite polynomial between node values v0, v1 with slopes m0, m1 [per m]
+        (leading axes: channels) at local coordinate t; with `derivatives` = 2 also the
+        first and second derivatives in s."""
         # where, not clip: clip's derivative is 1/2 at the ends, i.e. at every node.
         inside = jnp.where(t < 0.0, 0.0, jnp.where(t > 1.0, 1.0, t))
-        beyond = (t - inside) * self.spacing
-        t2, t3 = inside**2, inside**3
         h = self.spacing
-        v0, v1 = values[..., j], values[..., j + 1]
-        m0, m1 = slopes[..., j] * h, slopes[..., j + 1] * h
+        beyond = (t - inside) * h
+        t2, t3 = inside**2, inside**3
+        m0, m1 = m0 * h, m1 * h
         value = (2 * t3 - 3 * t2 + 1) * v0 + (t3 - 2 * t2 + inside) * m0 + (3 * t2 - 2 * t3) * v1 + (t3 - t2) * m1
         slope_end = jnp.where(t > 1.0, m1, m0) / h
         value = value + beyond * slope_end
@@ -134,6 +138,33 @@ class RailDatabase(eqx.Module):
         second = ((12 * inside - 6) * (v0 - v1) + (6 * inside - 4) * m0 + (6 * inside - 2) * m1) / h**2
         return value, jnp.where(is_inside, first, slope_end), jnp.where(is_inside, second, 0.0)
 
+    def _frame_channels(self, s, side=None, derivatives: int = 0):
+        """Heading, bank, the centreline point (3) and, for a `side`, that rail's lateral
+        and vertical irregularity at `s` (scalar), interpolated together: one interval
+        lookup and one polynomial for every channel (rows 0, 1, 2-4, 5-6)."""
+        j, t = self._segment(s)
+
+        def nodes(values, slopes):
+            return values[..., j], values[..., j + 1], slopes[..., j], slopes[..., j + 1]
+
+        heading = nodes(self.heading, self.curvature)
+        centre = self.centre[j], self.centre[j + 1]
+        # The centreline's slope at a node is its unit tangent (cos, sin, 0) of the heading.
+        tangents = [jnp.stack([jnp.cos(h), jnp.sin(h), jnp.zeros_like(h)]) for h in heading[:2]]
+        parts = [tuple(v[None] for v in heading), tuple(v[None] for v in nodes(self.bank, self.bank_rate)),
+                 (centre[0], centre[1], tangents[0], tangents[1])]
+        if side is not None:
+            parts.append(nodes(self.irregularity[side], self.irregularity_slope[side]))
+        v0, v1, m0, m1 = (jnp.concatenate([p[k] for p in parts]) for k in range(4))
+        return self._hermite_at(v0, v1, m0, m1, t, derivatives)
+
+    def _hermite(self, values, slopes, s, derivatives: int = 0):
+        """Cubic Hermite interpolation on the grid along the last axis of `values`; with
+        `derivatives` = 2 also the first and second derivatives in `s`."""
+        j, t = self._segment(s)
+        return self._hermite_at(values[..., j], values[..., j + 1], slopes[..., j],
+                                slopes[..., j + 1], t, derivatives)
+
     def centreline(self, s):
         """The centreline at arc length `s` (scalar) [m] with its derivatives in `s`.
 
@@ -141,14 +172,9 @@ class RailDatabase(eqx.Module):
         second derivatives (3,) [-, 1/m]; `heading` and `bank` are each `(value, d/ds,
         d2/ds2)` [rad, rad/m, rad/m^2]. The interpolants are those of `reference_frame`.
         """
-        s = jnp.asarray(s, dtype=float)
-        heading = self._hermite(self.heading, self.curvature, s, 2)
-        bank = self._hermite(self.bank, self.bank_rate, s, 2)
-        tangents = jnp.stack(
-            [jnp.cos(self.heading), jnp.sin(self.heading), jnp.zeros_like(self.heading)]
-        )
-        c, c_s, c_ss = self._hermite(self.centre.T, tangents, s, 2)
-        return c, c_s, c_ss, heading, bank
+        channels = self._frame_channels(jnp.asarray(s, dtype=float), derivatives=2)
+        c, c_s, c_ss = (d[2:5] for d in channels)
+        return c, c_s, c_ss, tuple(d[0] for d in channels), tuple(d[1] for d in channels)
 
     def reference_frame(self, s):
         """Track frame at centreline arc length `s` (scalar) [m].
@@ -157,13 +183,8 @@ class RailDatabase(eqx.Module):
         `T = R_z(heading) R_x(bank)` (3, 3), whose columns are the tangent, the left
         direction in the (superelevated) track plane and its upward normal.
         """
-        s = jnp.asarray(s, dtype=float)
-        heading = self._hermite(self.heading, self.curvature, s)
-        bank = self._hermite(self.bank, self.bank_rate, s)
-        tangents = jnp.stack(
-            [jnp.cos(self.heading), jnp.sin(self.heading), jnp.zeros_like(self.heading)]
-        )
-        return self._hermite(self.centre.T, tangents, s), track_rotation(heading, bank)
+        channels = self._frame_channels(jnp.asarray(s, dtype=float))
+        return channels[2:5], track_rotation(channels[0], channels[1])
 
     def rail_frame(self, s, side):
         """Position and frame of one rail at centreline arc length `s` (Tab. 1).
@@ -181,10 +202,10 @@ class RailDatabase(eqx.Module):
         side = jnp.broadcast_to(jnp.asarray(side), s.shape)
 
         def one(s1, side1):
-            origin, rot = self.reference_frame(s1)
-            irr = self._hermite(self.irregularity[side1], self.irregularity_slope[side1], s1)
+            channels = self._frame_channels(s1, side1)
+            rot = track_rotation(channels[0], channels[1])
             sign = jnp.where(side1 == 0, 1.0, -1.0)
-            r = origin + rot[:, 1] * (sign * self.rail_offset + irr[0]) + rot[:, 2] * irr[1]
+            r = channels[2:5] + rot[:, 1] * (sign * self.rail_offset + channels[5]) + rot[:, 2] * channels[6]
             return r, rot[:, 0], -sign * rot[:, 1], rot[:, 2]
 
         flat = jax.vmap(one)(s.reshape(-1), side.reshape(-1))
