@@ -7,6 +7,10 @@ import pytest
 from wheelrail_jax.cli import main
 
 
+# One worker runs the module: its fixture compiles the rigid geometry once (`--dist loadgroup`).
+pytestmark = pytest.mark.xdist_group("cli-geometry")
+
+
 @pytest.fixture(scope="module")
 def output(tmp_path_factory):
     """One run of the issue's command (S1002 / UIC60 1:40, +-10 mm in 0.5 mm steps)."""

@@ -23,6 +23,11 @@ SECTIONS = (
 PLOTS = ("profiles.png", "rigid_geometry.png", "patches.png", "creep_curves.png")
 
 
+# With tests/test_simulate.py on one worker: the quick demo's simulation uses the same
+# compiled chunk function (`--dist loadgroup`).
+pytestmark = pytest.mark.xdist_group("wheelset-simulation")
+
+
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
     out = tmp_path_factory.mktemp("demo")

@@ -365,6 +365,7 @@ def test_warm_start_gradients_match_finite_differences(setup):
     np.testing.assert_allclose(value, cold(base), atol=1e-12)
 
 
+@pytest.mark.slow  # two more compiled searches
 def test_s_hint_gives_the_same_contacts(setup):
     """With an arc-length hint near the wheelset (no search over the database) the
     solution is the same; a hint of the wrong shape is refused."""

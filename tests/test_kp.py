@@ -215,7 +215,8 @@ def continuity_functions():
     }
 
 
-@pytest.mark.parametrize("kind", [True, "ellipticity"], ids=["constant", "ellipticity"])
+@pytest.mark.parametrize("kind", [pytest.param(True, id="constant"),
+                                  pytest.param("ellipticity", id="ellipticity", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("variable", ["delta", "shift"])
 def test_force_continuous_across_strip_entry_and_exit(continuity_functions, variable, kind):
     """Relative jump of N below 1e-6 per 1e-9 m of motion, finite derivative, at strip
@@ -301,7 +302,8 @@ def test_damped_force_calibrated_law_restitutes_e():
     np.testing.assert_allclose(out, [1000 * (1 + chi * 0.5)], rtol=1e-12)
 
 
-@pytest.mark.parametrize("scaling", ["constant", pytest.param("ellipticity", marks=pytest.mark.slow)])
+@pytest.mark.slow  # the windowed path is not used by evaluate_contacts: checked in the slow suite
+@pytest.mark.parametrize("scaling", ["constant", "ellipticity"])
 def test_window_gives_the_full_grid_results(scaling):
     """Spheres of patch radius 3-14 mm at ds = 0.2 mm: `kp_contacts` on a 10 mm window
     (with its fall back to the full +-20 mm grid for the batch holding the large patch),

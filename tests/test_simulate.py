@@ -10,6 +10,11 @@ import pytest
 from wheelrail_jax.simulate import load_scenario, read_results, simulate
 
 
+# One worker runs this module and the demo test, so that the wheelset chunk function they
+# share (same scenario structure and solver settings) is compiled once (`--dist loadgroup`).
+pytestmark = pytest.mark.xdist_group("wheelset-simulation")
+
+
 @pytest.fixture(scope="module")
 def short():
     """The paper's wheelset scenario cut to 0.06 s in three chunks (landing at ~0.02 s)."""
@@ -75,6 +80,7 @@ def test_interrupted_run_keeps_its_rows(short, tmp_path, monkeypatch):
     np.testing.assert_allclose(columns["time_s"], res.columns["time_s"])
 
 
+@pytest.mark.slow  # another chunk function (max_steps is static): minutes of compilation
 def test_failed_solver_keeps_rows_and_says_why(short, tmp_path):
     sc = dataclasses.replace(short, solver=dataclasses.replace(short.solver, max_steps_per_chunk=30))
     res = simulate(sc, progress=False, out_dir=tmp_path)

@@ -198,4 +198,4 @@ def test_any_number_for_an_option_runs_or_names_the_option(tmp_path, capsys, fak
     else:
         assert code == 2 and not fake_core.calls
         (line,) = captured.err.strip().splitlines()
-        assert line.startswith(f"wheelrail simulate: error: {option} (")
+        assert line.startswith(f"wheelrail simulate: error: {option} ")  # names the option

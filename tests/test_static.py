@@ -106,14 +106,17 @@ def _check(c, ref, size_rel):
                 assert c[key] == pytest.approx(ref[key], rel=size_rel), key
 
 
-def _model_group(model):
+def _model_marks(model):
     """The cases of one model share its compilation (about 40 s; the solves take 0.1 s):
-    one xdist worker runs them (`--dist loadgroup` in pyproject.toml), each model on its own."""
-    return pytest.mark.xdist_group(f"mbench-{model}")
+    one xdist worker runs them (`--dist loadgroup` in pyproject.toml), each model on its
+    own. The ellipticity scaling (the project's extension of the paper's KP) is checked in
+    the `slow` suite."""
+    marks = [pytest.mark.xdist_group(f"mbench-{model}")]
+    return marks + [pytest.mark.slow] if model == "nh-ellip" else marks
 
 
 def _left(case, model, marks=()):
-    return pytest.param(case, model, marks=[*marks, _model_group(model)], id=f"{model}-{case}")
+    return pytest.param(case, model, marks=[*marks, *_model_marks(model)], id=f"{model}-{case}")
 
 
 # Single tread patches: the left wheel except case 1 (y_ws = 0), where CONTACT's patch also
@@ -124,7 +127,7 @@ def _left(case, model, marks=()):
 # the bar at every case.
 WIDE_KP = pytest.mark.xfail(strict=True, reason="constant-eps KP width 1.176 of CONTACT's")
 LEFT_CASES = [_left(case, m) for m in ("hertz", "nh-ellip") for case in range(2, 22)] + [
-    _left(case, "nonhertz", WIDE_KP if case == 21 else ()) for case in range(2, 22)
+    _left(case, "nonhertz", [WIDE_KP] if case == 21 else []) for case in range(2, 22)
 ]
 @pytest.mark.parametrize("case, model", LEFT_CASES)
 def test_manchester_left_tread(mbench, case, model):
@@ -141,7 +144,7 @@ RIGHT_TREAD = [3, 4, 5, 6, 7, 8, 9, 10, 12, 13]
 
 def _right(case, model, failing):
     marks = [pytest.mark.xfail(strict=True, reason=failing[case])] if case in failing else []
-    return pytest.param(case, model, marks=[*marks, _model_group(model)], id=f"{model}-{case}")
+    return pytest.param(case, model, marks=[*marks, *_model_marks(model)], id=f"{model}-{case}")
 
 
 # Measured widths outside 15 % (`scripts/mbench_static.py`): the paper's KP is too wide on
@@ -166,7 +169,8 @@ def test_manchester_right_tread(mbench, case, model):
     _check(c, refs["right"][case - 1], None if model == "hertz" else 0.15)
 
 
-@_model_group("nh-ellip")
+@pytest.mark.slow
+@pytest.mark.xdist_group("mbench-nh-ellip")
 @pytest.mark.parametrize("case", range(14, 22))
 def test_manchester_right_flange_ellipticity(mbench, case):
     """Right wheel in flange contact (y_ws >= 6.5 mm): the ellipticity-scaled KP penetration
@@ -179,7 +183,8 @@ def test_manchester_right_flange_ellipticity(mbench, case):
     _check(c, refs["right"][case - 1], 0.15)
 
 
-@_model_group("nh-ellip")
+@pytest.mark.slow
+@pytest.mark.xdist_group("mbench-nh-ellip")
 @pytest.mark.parametrize("record", ["left_case01", "left_case07", "left_case15",
                                     "right_case07", "right_case15", "right_y5"])
 def test_ellipticity_scaling_against_contact_kpec(shared_dir, mbench, record):

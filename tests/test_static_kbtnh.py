@@ -34,6 +34,10 @@ MAT = Material()  # 208 GPa, 0.3, 80 GPa: the table's material
 MU = 0.3
 
 
+# One worker runs the module: each module fixture compiles its static solve once.
+pytestmark = pytest.mark.xdist_group("static-kbtnh")
+
+
 def test_nonhertz_defaults_to_kbtnh_with_the_shipped_table():
     model = ContactModel(method="nonhertz")
     assert model.tangential == "kbtnh"
