@@ -8,7 +8,8 @@ import re
 import numpy as np
 import pytest
 
-from wheelrail_jax.cli import _demo, main
+from wheelrail_jax import demo as demo_module
+from wheelrail_jax.cli import main
 from wheelrail_jax.report import Report
 
 SECTIONS = (
@@ -17,7 +18,8 @@ SECTIONS = (
     "## 3. Static normal contact at the paper's loads",
     "## 4. Creep-force curves",
     "## 5. Differentiability: a gradient by jax.grad",
-    "## 6. Timings of the Hertzian path",
+    "## 6. A wheelset simulation",
+    "## 7. Timings of the Hertzian path",
     "## Summary",
 )
 PLOTS = ("profiles.png", "rigid_geometry.png", "patches.png", "creep_curves.png")
@@ -79,15 +81,16 @@ def test_hertz_table_matches_closed_form(demo):
     hertz = [r for r in _rows(section) if r[1] == "Hertz"]
     assert [float(r[0].split()[0]) for r in hertz] == [5440.0, 10301.0, 23985.0]
     for r in hertz:
-        load, n, a, b, pmax = (float(r[0].split()[0]), float(r[3]), float(r[4]) * 1e-3,
-                               float(r[5]) * 1e-3, float(r[8]) * 1e6)
-        assert n == pytest.approx(load, abs=0.1)
+        load, n, fz, a, b, pmax = (float(r[0].split()[0]), float(r[3]), float(r[4]),
+                                   float(r[5]) * 1e-3, float(r[6]) * 1e-3, float(r[9]) * 1e6)
+        assert fz == pytest.approx(load, abs=0.1)  # the load equilibrium
+        assert load < n < load * 1.01  # N cos(contact angle ~ 3 deg) + creep parts = F_z
         # p0 = 3 N / (2 pi a b), independent of how a and b were found (rounded cells).
         assert pmax == pytest.approx(3 * n / (2 * math.pi * a * b), rel=2e-3)
     # Hertz: a, b ~ N^(1/3) and delta ~ N^(2/3) at fixed curvatures.
     lo, hi = hertz[0], hertz[2]
     ratio = float(hi[3]) / float(lo[3])
-    assert float(hi[4]) / float(lo[4]) == pytest.approx(ratio ** (1 / 3), rel=2e-3)
+    assert float(hi[5]) / float(lo[5]) == pytest.approx(ratio ** (1 / 3), rel=2e-3)
     assert float(hi[2]) / float(lo[2]) == pytest.approx(ratio ** (2 / 3), rel=2e-3)
 
 
@@ -115,9 +118,23 @@ def test_gradient_matches_finite_difference(demo):
     assert grad == pytest.approx(fd, rel=1e-4)
 
 
+def test_simulation_lands_and_carries_the_weight(demo):
+    """The wheelset lands after its 0.2 mm fall (free fall: sqrt(2 h / g) = 6.4 ms) and,
+    over the second half of the 0.06 s, the vertical contact forces carry m g."""
+    out, _, text = demo
+    rows = {r[0]: r[1] for r in _rows(_section(text, SECTIONS[5]))}
+    landing_ms = float(rows["first contact (landing)"].split()[0])
+    fall_ms = 1e3 * math.sqrt(2 * 2e-4 / 9.81)
+    assert fall_ms - 5.0 <= landing_ms <= 30.0  # rows every 5 ms; it may bounce first
+    ratio = float(rows["mean sum of vertical contact forces / m g, second half"])
+    assert ratio == pytest.approx(1.0, abs=0.1)  # still settling after the impacts
+    assert (out / "simulation" / "results.csv").is_file()
+    assert (out / "simulation" / "summary.json").is_file()
+
+
 def test_timing_lines(demo):
     _, _, text = demo
-    rows = _rows(_section(text, SECTIONS[5]))
+    rows = _rows(_section(text, SECTIONS[6]))
     assert rows and "1024" in rows[0][1]
     per_contact = float(rows[0][3])
     assert math.isfinite(per_contact) and per_contact > 0
@@ -130,8 +147,9 @@ def test_failed_sections_are_reported(tmp_path, monkeypatch, capsys):
     def broken(*args, **kwargs):
         raise FileNotFoundError("profile data missing")
 
-    monkeypatch.setattr(_demo, "profiles_section", broken)
-    monkeypatch.setattr(_demo, "creep_section", lambda report, *a: report.add("creep ok"))
+    monkeypatch.setattr(demo_module, "profiles_section", broken)
+    monkeypatch.setattr(demo_module, "creep_section", lambda report, *a: report.add("creep ok"))
+    monkeypatch.setattr(demo_module, "simulation_section", lambda report, *a: report.add("sim ok"))
     code = main(["demo", "--output", str(tmp_path), "--quick"])
     text = (tmp_path / "report.md").read_text()
     assert code == 1
