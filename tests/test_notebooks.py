@@ -16,7 +16,7 @@ NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.py"))
 
 def test_notebooks_exist():
     names = [p.name[:2] for p in NOTEBOOKS]
-    assert names[:3] == ["01", "02", "03"], names
+    assert names == ["01", "02", "03", "04", "05", "06"], names
     assert not list((ROOT / "notebooks").glob("*.ipynb")), "commit the percent scripts only"
 
 
@@ -30,7 +30,14 @@ def test_converts_to_a_notebook(path):
     assert kinds.count("code") >= 3 and kinds[0] == "markdown", kinds
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+# Notebooks 04-06 compile simulations and the non-Hertzian static Jacobian (minutes each
+# even in fast mode): they run in the slow suite (`pytest -m slow`).
+HEAVY = ("04", "05", "06")
+
+
+@pytest.mark.parametrize("path", [
+    pytest.param(p, id=p.stem, marks=[pytest.mark.slow] if p.name[:2] in HEAVY else [])
+    for p in NOTEBOOKS])
 def test_runs_in_fast_mode(path, tmp_path):
     env = {**os.environ, "WHEELRAIL_FAST": "1", "WHEELRAIL_NOTEBOOK_OUT": str(tmp_path),
            "MPLBACKEND": "Agg"}

@@ -591,7 +591,7 @@ def run_demo(output, quick: bool = False) -> int:
     """Run the demonstration and write `output/report.md` with its plots.
 
     **Arguments:** `output`: folder (created; an existing file is refused before any
-    work); `quick`: fewer points, no non-Hertzian static analysis, a 0.1 s simulation.
+    work); `quick`: fewer points, no non-Hertzian static analysis, a 0.06 s simulation.
 
     **Returns:** 0 when the core sections (1-4) succeeded, 1 otherwise, 130 after Ctrl-C
     (the sections finished so far stay in the report). Prints the report's path.

@@ -23,7 +23,7 @@ def register(subparsers) -> None:
     )
     parser.add_argument("--output", required=True, help="folder for report.md and the PNG plots")
     parser.add_argument("--quick", action="store_true",
-                        help="fewer points, no non-Hertzian static analysis and a 0.1 s "
+                        help="fewer points, no non-Hertzian static analysis and a 0.06 s "
                              "simulation (for tests)")
     parser.set_defaults(func=run)
 
