@@ -543,8 +543,9 @@ def static_contact(
     unknowns start from the zero-load geometry of the profiles' cross-sections
     (`rigid.planar_contact_height`, nothing to compile) lowered by 20 um (more with yaw);
     where that does not converge (a curved, canted or irregular track), from the contact
-    search's rigid geometry (`rigid.rigid_contact`); the residual is written with F^(2/3), nearly linear in the penetration. Shift,
-    yaw, load and speeds are traced, so repeated calls compile once.
+    search's rigid geometry (`rigid.rigid_contact`). The residual is written with
+    F^(2/3), nearly linear in the penetration. Shift, yaw, load and speeds are traced, so
+    repeated calls compile once.
 
     **Arguments:**
 
@@ -587,21 +588,23 @@ def static_contact(
                                angular_velocity, override)
         converged = jnp.asarray(True)
     else:
-        load = jnp.asarray(float(vertical_load))
-        z0, roll0 = planar_contact_height(geometry, track, float(shift))
-        # The planar estimate ignores the yaw (tens of um high at 24 mrad in flange
-        # contact): start deeper in proportion.
-        q0 = jnp.array([z0 - 2e-5 - 4e-3 * abs(float(yaw)), roll0])
-        q, res, fz, converged = _solve_load(
-            model, geometry, track, q0, shift_a, yaw_a, load, velocity, angular_velocity,
-            override, iterations,
-        )
-        if not bool(converged):  # a curved, canted or irregular track: the exact start
+        def planar_start():
+            z0, roll0 = planar_contact_height(geometry, track, float(shift))
+            # The planar estimate ignores the yaw (tens of um high at 24 mrad in flange
+            # contact): start deeper in proportion.
+            return jnp.array([z0 - 2e-5 - 4e-3 * abs(float(yaw)), roll0])
+
+        def rigid_start():  # exact on curved, canted or irregular track; compiles a search
             rigid = rigid_contact(geometry, track, shift_a, yaw_a)
-            q0 = jnp.stack([rigid.z - 2e-5, rigid.roll])
+            return jnp.stack([rigid.z - 2e-5, rigid.roll])
+
+        load = jnp.asarray(float(vertical_load))
+        for start in (planar_start, rigid_start):
             q, res, fz, converged = _solve_load(
-                model, geometry, track, q0, shift_a, yaw_a, load, velocity,
+                model, geometry, track, start(), shift_a, yaw_a, load, velocity,
                 angular_velocity, override, iterations,
             )
+            if bool(converged):
+                break
     state = WheelsetState(y=shift, z=q[0], roll=q[1], yaw=yaw)
     return StaticSolution(state=state, result=res, vertical_force=fz, converged=converged)

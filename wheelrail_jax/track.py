@@ -158,13 +158,6 @@ class RailDatabase(eqx.Module):
         v0, v1, m0, m1 = (jnp.concatenate([p[k] for p in parts]) for k in range(4))
         return self._hermite_at(v0, v1, m0, m1, t, derivatives)
 
-    def _hermite(self, values, slopes, s, derivatives: int = 0):
-        """Cubic Hermite interpolation on the grid along the last axis of `values`; with
-        `derivatives` = 2 also the first and second derivatives in `s`."""
-        j, t = self._segment(s)
-        return self._hermite_at(values[..., j], values[..., j + 1], slopes[..., j],
-                                slopes[..., j + 1], t, derivatives)
-
     def centreline(self, s):
         """The centreline at arc length `s` (scalar) [m] with its derivatives in `s`.
 
