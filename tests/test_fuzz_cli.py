@@ -9,7 +9,7 @@ import string
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from wheelrail_jax.cli import _creep, _static, main
@@ -72,6 +72,9 @@ finite = st.floats(allow_nan=False, allow_infinity=False)
     "mu": st.floats(0.0, 1.0), "shear_modulus_Pa": st.floats(1e9, 1e12),
     "poisson_ratio": st.floats(0.0, 0.499),
 }), min_size=1, max_size=20))
+@example(cases=[{  # eta + phi a overflows: the friction used must still be finite
+    "a_m": 0.09375, "b_m": 0.0625, "normal_force_N": 0.0, "xi": 0.0, "eta": 1.65e308,
+    "phi_per_m": 1.58e308, "mu": 0.0, "shear_modulus_Pa": 1e9, "poisson_ratio": 0.0}])
 def test_polach_any_finite_creepage_gives_a_bounded_force(cases):
     """Valid contacts with any finite creepages (up to 1e308): never an error, never NaN,
     and Polach's force never exceeds mu N (full sliding saturates)."""

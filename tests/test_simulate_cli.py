@@ -9,7 +9,7 @@ import types
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import wheelrail_jax.simulate as sim
@@ -185,6 +185,7 @@ def test_end_to_end_short_wheelset_run(tmp_path, capsys, method):
 @given(option=st.sampled_from(["--restitution", "--speed", "--ds", "--rtol", "--atol",
                                "--max-step", "--output-rate", "--dtheta-deg"]),
        value=st.floats(allow_nan=True, allow_infinity=True))
+@example(option="--output-rate", value=1.0)  # refused together with --duration 0.02
 def test_any_number_for_an_option_runs_or_names_the_option(tmp_path, capsys, fake_core,
                                                            option, value):
     """Any float a program prints (`-1.9e-10`, `nan`, `-inf`) is read as the option's value
@@ -198,4 +199,5 @@ def test_any_number_for_an_option_runs_or_names_the_option(tmp_path, capsys, fak
     else:
         assert code == 2 and not fake_core.calls
         (line,) = captured.err.strip().splitlines()
-        assert line.startswith(f"wheelrail simulate: error: {option} ")  # names the option
+        assert line.startswith("wheelrail simulate: error: --")
+        assert f"{option} " in line  # names the option, also where it conflicts with another

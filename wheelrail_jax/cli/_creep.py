@@ -143,8 +143,7 @@ def _polach_batch_impl(a, b, n, xi, eta, phi, mu, g, nu, k_a, k_s, ratio, decay,
     model = Polach(k_a=k_a, k_s=k_s, friction_ratio=ratio, friction_decay=decay,
                    falling_friction=True)
     fx, fy, mz = model(a, b, n, xi, eta, phi, mu, g, nu, speed=speed)
-    _, s_c = model.modified_creepage(xi, eta, phi, a)
-    return fx, fy, mz, model.friction_coefficient(mu, s_c, speed)
+    return fx, fy, mz, model.friction_used(xi, eta, phi, a, mu, speed)
 
 
 def _lazy_jit(function):

@@ -16,6 +16,7 @@ solver failed (the summary says where and why).
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 
 # Option -> scenario key (`wheelrail_jax.simulate.with_values`).
@@ -80,11 +81,14 @@ def _with_overrides(scenario, args):
         return with_values(scenario, values)
     except ValueError as err:
         message = str(err)
-        for option, key in _OVERRIDES.items():
-            if key in values and message.startswith(key + ":"):
-                flag = "--" + option.replace("_", "-")
-                raise ValueError(f"{flag} ({key}){message[len(key):]}") from None
-        raise
+        flags = {key: "--" + option.replace("_", "-") for option, key in _OVERRIDES.items()
+                 if key in values}
+        for key, flag in flags.items():  # a check on two values names both options
+            message = re.sub(rf"(?<![\w.]){re.escape(key)}(?![\w.])",
+                             f"{flag} ({key})", message)
+        if message == str(err):
+            raise
+        raise ValueError(message) from None
 
 
 def _summary_line(name: str, scenario, summary: dict, rows: int, out) -> str:

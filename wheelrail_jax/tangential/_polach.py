@@ -45,6 +45,13 @@ __all__ = ["Polach", "polach"]
 _CREEP_LIMIT = 1e30
 
 
+def _bounded_creepages(xi, eta, phi, a):
+    """Creepages beyond _CREEP_LIMIT scaled down along their direction."""
+    size = jnp.maximum(jnp.maximum(jnp.abs(xi), jnp.abs(eta)), jnp.abs(phi) * a)
+    scale = jnp.where(size > _CREEP_LIMIT, _CREEP_LIMIT / jnp.where(size > 0.0, size, 1.0), 1.0)
+    return xi * scale, eta * scale, phi * scale
+
+
 def _safe_sqrt(u):
     positive = u > 0.0
     return jnp.where(positive, jnp.sqrt(jnp.where(positive, u, 1.0)), 0.0)
@@ -126,6 +133,14 @@ class Polach(eqx.Module):
             s_yc = eta
         return s_yc, _safe_hypot(xi, s_yc)
 
+    def friction_used(self, xi, eta, phi, a, mu, speed=None):
+        """The friction coefficient the forces use at these creepages [-] (any finite
+        creepage: the saturated ones are bounded as in the force evaluation)."""
+        xi, eta, phi = _bounded_creepages(*(jnp.asarray(v, dtype=float) for v in
+                                            (xi, eta, phi)), jnp.asarray(a, dtype=float))
+        _, s_c = self.modified_creepage(xi, eta, phi, a)
+        return self.friction_coefficient(mu, s_c, speed)
+
     def friction_coefficient(self, mu, total_creepage, speed=None):
         """Friction coefficient used: mu, or mu0 [(1 - A) exp(-B s_C V) + A] when falling."""
         if not self.falling_friction:
@@ -160,9 +175,7 @@ def _polach_forces(self, a, b, q, xi, eta, phi, mu0, g, poisson_ratio, speed):
     a_s, b_s = jnp.where(active, a, 1.0), jnp.where(active, b, 1.0)
     # Creepages beyond _CREEP_LIMIT are scaled down along their direction: the force has
     # saturated to double precision long before, and squares of 1e300 would overflow.
-    size = jnp.maximum(jnp.maximum(jnp.abs(xi), jnp.abs(eta)), jnp.abs(phi) * a_s)
-    scale = jnp.where(size > _CREEP_LIMIT, _CREEP_LIMIT / jnp.where(size > 0.0, size, 1.0), 1.0)
-    xi, eta, phi = xi * scale, eta * scale, phi * scale
+    xi, eta, phi = _bounded_creepages(xi, eta, phi, a_s)
     c11, c22, c23, _ = kalker_coefficients(a_s / b_s, poisson_ratio)
 
     s = _safe_sqrt(xi**2 + eta**2)
