@@ -37,22 +37,15 @@ __all__ = ["kbtnh_lookup", "kbtnh_lookup_reduced", "kbtnh_forces"]
 
 
 def _locate(x, knots):
-    """Interval index i and weight t in [0, 1] of x (already inside [knots[0], knots[-1]]).
+    """Interval index i and weight t in [0, 1] of x (already inside the knots' range).
 
-    The search compares against all interior knots (a handful), cheaper than a binary search
-    on CPU and branch-free."""
-    idx = jnp.sum(x[..., None] >= knots[1:-1], axis=-1)
-    lo = knots[idx]
-    hi = knots[idx + 1]
-    return idx, (x - lo) / (hi - lo)
-
-
-def _locate_rows(x, rows):
-    """`_locate` with per-point knots `rows` (..., n) (x inside each row's range)."""
-    idx = jnp.sum(x[..., None] >= rows[..., 1:-1], axis=-1)
-    lo = jnp.take_along_axis(rows, idx[..., None], axis=-1)[..., 0]
-    hi = jnp.take_along_axis(rows, idx[..., None] + 1, axis=-1)[..., 0]
-    return idx, (x - lo) / (hi - lo)
+    `knots` (n,), or per point (..., n). The search compares against all interior knots
+    (a few dozen at most), cheaper than a binary search on CPU and branch-free."""
+    idx = jnp.sum(x[..., None] >= knots[..., 1:-1], axis=-1)
+    if knots.ndim == 1:
+        return idx, (x - knots[idx]) / (knots[idx + 1] - knots[idx])
+    ends = jnp.take_along_axis(knots, jnp.stack([idx, idx + 1], axis=-1), axis=-1)
+    return idx, (x - ends[..., 0]) / (ends[..., 1] - ends[..., 0])
 
 
 def kbtnh_lookup_reduced(table, g, psi, v, alpha, chi):
@@ -74,10 +67,7 @@ def kbtnh_lookup_reduced(table, g, psi, v, alpha, chi):
 
     def clip_locate(x, knots):
         xc = jnp.clip(x, knots[..., 0], knots[..., -1])
-        if knots.ndim == 1:
-            i, t = _locate(xc, knots)
-        else:
-            i, t = _locate_rows(xc, knots)
+        i, t = _locate(xc, knots)
         return i, t, xc != x
 
     i_g, t_g, out_g = clip_locate(g, table.g)
@@ -91,11 +81,12 @@ def kbtnh_lookup_reduced(table, g, psi, v, alpha, chi):
     per_slab = table.v.ndim == 2
     # (index, weight) of v and chi for the lower and the upper g slab.
     loc_v, loc_c = [], []
+    if per_slab:  # the axes of both bracketing slabs, one slice gather each
+        slabs_v, slabs_c = (_two_rows(axes, i_g) for axes in (table.v, table.chi))
     for bit in (0, 1):
         if per_slab:
-            rows = i_g + bit
-            iv, tv, ov = clip_locate(v, table.v[rows])
-            ic, tc, oc = clip_locate(chi, table.chi[rows])
+            iv, tv, ov = clip_locate(v, slabs_v[..., bit, :])
+            ic, tc, oc = clip_locate(chi, slabs_c[..., bit, :])
             # A slab only counts where it has weight (g on a node uses one slab).
             live = (t_g < 1.0) if bit == 0 else (t_g > 0.0)
             clipped = clipped | ((ov | oc) & live)
@@ -105,26 +96,37 @@ def kbtnh_lookup_reduced(table, g, psi, v, alpha, chi):
             clipped = clipped | ov | oc
         loc_v.append((iv, tv))
         loc_c.append((ic, tc))
+    # Values in the table's order (g, psi, v, alpha, chi, 3): the two chi nodes of both
+    # alpha nodes lie in one contiguous block of stride_alpha + 6 numbers, so the 32 corners
+    # are 8 slice gathers (one per g, psi, v corner) instead of 32 scalar gathers.
     shape = table.values.shape[:5]
-    strides = [int(s) for s in np.cumprod((1,) + shape[:0:-1])[::-1]]
-    flat = table.values.reshape(-1, 3)
-    base_gpa = i_g * strides[0] + i_p * strides[1] + i_a * strides[3]
-    bases = [base_gpa + loc_v[b][0] * strides[2] + loc_c[b][0] * strides[4] for b in (0, 1)]
-    # Interpolate on the two alpha nodes separately, then blend them in alpha: 16 corners
-    # as separate gathers of both alpha nodes at once (faster than one wide gather,
-    # jax-notes.md).
-    pair = jnp.array([0, strides[3]])
-    ends = jnp.zeros(g.shape + (2, 3), dtype=flat.dtype)
-    for corner in range(16):
-        bg, bp, bv, bc = ((corner >> k) & 1 for k in range(4))
-        tv, tc = loc_v[bg][1], loc_c[bg][1]
+    strides = [3 * int(s) for s in np.cumprod((1,) + shape[:0:-1])[::-1]]
+    s_a = strides[3]
+    flat = table.values.reshape(-1)
+    block_of = jax.vmap(lambda start: jax.lax.dynamic_slice(flat, (start,), (s_a + 6,)))
+    base_gpa = i_g * strides[0] + i_p * strides[1] + i_a * s_a
+    lo = hi = jnp.zeros(g.shape + (3,), dtype=flat.dtype)
+    for corner in range(8):
+        bg, bp, bv = ((corner >> k) & 1 for k in range(3))
+        (iv, tv), (ic, tc) = loc_v[bg], loc_c[bg]
+        start = (base_gpa + bg * strides[0] + bp * strides[1] + (iv + bv) * strides[2]
+                 + ic * strides[4])
+        block = block_of(start.reshape(-1)).reshape(start.shape + (s_a + 6,))
         weight = ((t_g if bg else 1.0 - t_g) * (t_p if bp else 1.0 - t_p)
-                  * (tv if bv else 1.0 - tv) * (tc if bc else 1.0 - tc))
-        offset = sum(s * b for s, b in zip(strides, (bg, bp, bv, 0, bc)))
-        ends = ends + weight[..., None, None] * flat[(bases[bg] + offset)[..., None] + pair]
-    # The barrier keeps XLA from repeating the gathers in each use of the two ends.
-    ends, t_a = jax.lax.optimization_barrier((ends, t_a))
-    return _blend_alpha(ends[..., 0, :], ends[..., 1, :], t_a), clipped
+                  * (tv if bv else 1.0 - tv))[..., None]
+        w_c = tc[..., None]
+        lo = lo + weight * ((1.0 - w_c) * block[..., 0:3] + w_c * block[..., 3:6])
+        hi = hi + weight * ((1.0 - w_c) * block[..., s_a:s_a + 3]
+                            + w_c * block[..., s_a + 3:s_a + 6])
+    return _blend_alpha(lo, hi, t_a), clipped
+
+
+def _two_rows(axes, i):
+    """Rows i and i + 1 of the per-slab `axes` (n_g, n) for each point: (..., 2, n)."""
+    n = axes.shape[1]
+    flat = axes.reshape(-1)
+    take = jax.vmap(lambda start: jax.lax.dynamic_slice(flat, (start,), (2 * n,)))
+    return take((i * n).reshape(-1)).reshape(i.shape + (2, n))
 
 
 def _blend_alpha(lo, hi, t):
@@ -168,7 +170,7 @@ def kbtnh_lookup(table, g, psi, xi_n, eta_n, chi):
     v = _safe_hypot(xi_r, eta_r)
     pos = v > 0.0
     alpha = jnp.where(pos, jnp.arctan2(jnp.where(pos, eta_r, 0.0), jnp.where(pos, xi_r, 1.0)), 0.0)
-    # The barrier keeps XLA from re-computing the reduction inside each of the 32 gathers.
+    # The barrier keeps XLA from re-computing the reduction inside each of the gathers.
     g, psi_r, v, alpha, chi_r = jax.lax.optimization_barrier((g, psi_r, v, alpha, chi_r))
     vals, clipped = kbtnh_lookup_reduced(table, g, psi_r, v, alpha, chi_r)
     return (s_rev * vals[..., 0], s_rev * s_mir * vals[..., 1], s_rev * s_mir * vals[..., 2],
