@@ -72,7 +72,7 @@ def installed(tmp_path_factory):
     return venv / "bin", env, work
 
 
-def test_wheel_ships_tables_and_static_nonhertz_runs(installed):
+def test_wheel_ships_tables_and_kbtnh_creep_runs(installed):
     bindir, env, work = installed
     where = _strict_json(_run([str(bindir / "python"), "-c", (
         "import json, wheelrail_jax, wheelrail_jax.tables_location as t; "
@@ -82,6 +82,23 @@ def test_wheel_ships_tables_and_static_nonhertz_runs(installed):
         assert pathlib.Path(path).resolve().is_relative_to(venv), (path, venv)
     assert pathlib.Path(where[1]).name == "kbtnh_extended_exact.npz"
 
+    # The shipped table answers from another folder; full sliding (xi = 0.05, far beyond
+    # saturation) gives |Fx| = mu N (to the table's 1 % accuracy) whatever its values.
+    cases = work / "cases.jsonl"
+    cases.write_text(json.dumps({
+        "a_m": 6e-3, "b_neg_m": 4e-3, "b_pos_m": 4e-3, "normal_force_N": 1e4, "xi": 0.05,
+        "eta": 0.0, "phi_per_m": 0.0, "mu": 0.3, "shear_modulus_Pa": 8e10}) + "\n")
+    (row,) = [_strict_json(line) for line in _run(
+        [str(bindir / "wheelrail"), "creep", "--model", "kbtnh", "--input", str(cases)],
+        work, env).splitlines() if line.strip()]
+    assert "error" not in row, row
+    assert abs(row["fx_N"]) == pytest.approx(0.3 * 1e4, rel=1e-2)
+    assert abs(row["fy_N"]) < 1e-6 * 0.3 * 1e4
+
+
+@pytest.mark.slow  # the whole non-Hertzian pipeline compiles in the fresh environment
+def test_wheel_static_nonhertz_runs(installed):
+    bindir, env, work = installed
     out = _strict_json(_run([str(bindir / "wheelrail"), "static", "--method", "nonhertz",
                              "--vertical-load", "10000", "--json"], work, env))
     wheelset = out["wheelset"]

@@ -135,6 +135,7 @@ def _drop(model, e, speed, gap=1e-4, steps=600):
 _solve = eqx.filter_jit(lambda m, y, ts: solve(m, y, ts, rtol=1e-9, atol=1e-11))
 
 
+@pytest.mark.slow  # two minutes of compilation; the laws' restitution is in test_restitution.py
 def test_drop_restitution(geometry):
     """A frictionless wheelset falling onto the rails without gravity, so that the impact
     is isolated: with e = 1 it leaves with the impact velocity (no energy lost); with the

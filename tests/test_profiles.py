@@ -177,9 +177,10 @@ def test_split_parts_cross_once_and_stay_inside_the_wheel(split):
     hi = min(split.tread.y_max, split.flange.y_max)
     y = np.linspace(lo, hi, 20_001)
     gap = np.asarray(split.tread.z(jnp.asarray(y)) - split.flange.z(jnp.asarray(y)))
-    assert np.count_nonzero(np.diff(np.sign(gap)) != 0) == 1
+    side = np.sign(gap[gap != 0.0])  # a sample may fall exactly on the crossing
+    assert np.count_nonzero(np.diff(side) != 0) == 1
     assert gap[0] < 0 < gap[-1]
-    crossing = y[np.flatnonzero(np.diff(np.sign(gap)))[0]]
+    crossing = y[np.flatnonzero(gap >= 0.0)[0]]
     assert crossing == pytest.approx(split.crossing_y, abs=1e-5)
     # The envelope never lies outside the real wheel (no spurious contact in the throat).
     y = np.linspace(split.flange_end, split.tread_start, 5001)

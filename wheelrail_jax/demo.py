@@ -323,7 +323,9 @@ def creep_section(report, out: pathlib.Path, ctx: dict, quick: bool) -> None:
     import jax.numpy as jnp
 
     from .materials import Material
-    from .tangential import kalker_coefficients, kalker_linear, polach
+    from .tables import load_table
+    from .tangential import (fastsim_ellipse, kalker_coefficients, kalker_linear, kbtnh_forces,
+                             polach)
 
     material = Material(young_modulus=208e9, poisson_ratio=0.3, shear_modulus=80e9)
     g, nu, mu = material.shear_modulus, material.poisson_ratio, 0.3
@@ -346,36 +348,25 @@ def creep_section(report, out: pathlib.Path, ctx: dict, quick: bool) -> None:
             if not np.all(np.isfinite(v)):
                 raise FloatingPointError(f"{name} creep forces are not finite")
     notes = []
-    try:
-        from .tangential import fastsim_ellipse
-
-        fast = jax.jit(jax.vmap(lambda x, y: fastsim_ellipse(a, b, n_force, x, y, 0.0, mu,
-                                                             material)[:2]))
-        fx_x, _ = fast(jnp.asarray(creep), zeros)
-        _, fy_y = fast(zeros, jnp.asarray(creep))
-        curves["FASTSIM (64 x 64)"] = (-np.asarray(fx_x) / limit, -np.asarray(fy_y) / limit)
-    except Exception as err:
-        notes.append(f"FASTSIM not available: {type(err).__name__}: {err}")
+    fast = jax.jit(jax.vmap(lambda x, y: fastsim_ellipse(a, b, n_force, x, y, 0.0, mu,
+                                                         material)[:2]))
+    fx_x, _ = fast(jnp.asarray(creep), zeros)
+    _, fy_y = fast(zeros, jnp.asarray(creep))
+    curves["FASTSIM (64 x 64)"] = (-np.asarray(fx_x) / limit, -np.asarray(fy_y) / limit)
     table_path = _find_table()
     if table_path is None:
         notes.append("KBTNH: no table found (shipped table or $WHEELRAIL_KBTNH_TABLE)")
     else:
-        try:
-            from .tables import load_table
-            from .tangential import kbtnh_forces
-
-            table = load_table(table_path)
-            kx = kbtnh_forces(table, a, b, b, n_force, jnp.asarray(creep), zeros, zeros, mu,
-                              material)
-            ky = kbtnh_forces(table, a, b, b, n_force, zeros, jnp.asarray(creep), zeros, mu,
-                              material)
-            clipped = bool(np.any(np.asarray(kx[3])) or np.any(np.asarray(ky[3])))
-            curves[f"KBTNH ({table_path.name})"] = (-np.asarray(kx[0]) / limit,
-                                                   -np.asarray(ky[1]) / limit)
-            if clipped:
-                notes.append("KBTNH: some points lie outside the table and were clipped")
-        except Exception as err:
-            notes.append(f"KBTNH not available: {type(err).__name__}: {err}")
+        table = load_table(table_path)
+        kx = kbtnh_forces(table, a, b, b, n_force, jnp.asarray(creep), zeros, zeros, mu,
+                          material)
+        ky = kbtnh_forces(table, a, b, b, n_force, zeros, jnp.asarray(creep), zeros, mu,
+                          material)
+        clipped = bool(np.any(np.asarray(kx[3])) or np.any(np.asarray(ky[3])))
+        curves[f"KBTNH ({table_path.name})"] = (-np.asarray(kx[0]) / limit,
+                                               -np.asarray(ky[1]) / limit)
+        if clipped:
+            notes.append("KBTNH: some points lie outside the table and were clipped")
     c11, c22, _, _ = (float(c) for c in kalker_coefficients(a / b, nu))
 
     plt = _plt()
