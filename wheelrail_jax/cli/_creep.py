@@ -38,6 +38,7 @@ import importlib
 import itertools
 import json
 import math
+import operator
 import os
 import pathlib
 import sys
@@ -384,25 +385,38 @@ def _padded_size(n):
     return _PAD_SIZES[-1]
 
 
-_MISSING = object()
-_NUMBER_TYPES = (float, int, str)
+_NUMBER_TYPES = frozenset((float, int, str))
 
 
 def _fast_validate(records, model: CreepModel, allowed):
     """Vectorised checks of a chunk: `(values (n, k) array, ok mask)` for the model's keys in
-    `allowed.own` order; rows not `ok` go through `_validate` for their message."""
+    `allowed.own` order (required, then optional); rows not `ok` go through `_validate` for
+    their message."""
     own = allowed.own
-    defaults = [model.optional.get(k, _MISSING) if k not in model.required else _MISSING
-                for k in own]
+    required = own[:len(model.required)]
+    optional = own[len(required):]
+    defaults = tuple(float(model.optional[k]) for k in optional)
+    # One C-level lookup per row for the required keys (a dict get per key costs 10 times
+    # more in a million-row file); optional keys only where a row has any.
+    take = operator.itemgetter(*required) if len(required) > 1 else (
+        lambda record: (record[required[0]],))
     rows, ok = [], np.zeros(len(records), dtype=bool)
     for i, (_, record) in enumerate(records):
         if type(record) is dict and allowed.issuperset(record):
-            values = [record.get(k, d) for k, d in zip(own, defaults)]
-            if all(type(v) in _NUMBER_TYPES for v in values):
-                ok[i] = True
-                rows.append(values)
-                continue
-        rows.append([0.0] * len(own))
+            try:
+                values = take(record)
+            except KeyError:
+                values = None
+            if values is not None:
+                if not record.keys().isdisjoint(optional):
+                    values += tuple(record.get(k, d) for k, d in zip(optional, defaults))
+                else:
+                    values += defaults
+                if _NUMBER_TYPES.issuperset(map(type, values)):
+                    ok[i] = True
+                    rows.append(values)
+                    continue
+        rows.append((0.0,) * len(own))
     try:
         with np.errstate(all="ignore"):
             matrix = np.array(rows, dtype=float).reshape(len(records), len(own))

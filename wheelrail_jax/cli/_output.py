@@ -115,11 +115,14 @@ def dumps_strict(document, *, indent=None) -> str:
     return json.dumps(clean, indent=indent, allow_nan=False)
 
 
+_STRICT_ENCODER = json.JSONEncoder(allow_nan=False)  # built once: json.dumps builds one per call
+
+
 def dumps_row(row: dict) -> str:
     """One JSON line for a result row; a non-finite value becomes null and marks the row
     failed (`error` names the keys), so that no row looks valid when it is not."""
     try:
-        return json.dumps(row, allow_nan=False)
+        return _STRICT_ENCODER.encode(row)
     except (ValueError, TypeError):
         clean, places = strict_json(row)
         if places:
