@@ -96,6 +96,7 @@ def test_sigterm_stops_a_stream_at_its_next_batch(tmp_path, capsys):
 
 def test_ctrl_c_stops_a_stream_at_its_next_batch(tmp_path):
     out = tmp_path / "r.jsonl"
+    before = signal.getsignal(signal.SIGINT)  # SIG_IGN where the suite runs in the background
     with pytest.raises(KeyboardInterrupt) as caught:
         with RowStream(out, "jsonl") as stream:
             stream.write([{"line": 1}])
@@ -105,7 +106,7 @@ def test_ctrl_c_stops_a_stream_at_its_next_batch(tmp_path):
             stream.write([{"line": 2}])
     assert not isinstance(caught.value, Terminated)
     assert (tmp_path / "r.jsonl.partial").read_text() == '{"line": 1}\n'
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is before
 
 
 def test_sigterm_outside_a_stream_terminates_at_once(tmp_path):

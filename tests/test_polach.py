@@ -121,6 +121,13 @@ def test_polach_2005_options():
     assert float(fx[0]) == pytest.approx(float(kx), rel=1e-4)
     mu_used = falling.friction_coefficient(0.36, 0.01, 10.0)
     assert float(mu_used) == pytest.approx(0.36 * (0.62 * np.exp(-0.07) + 0.38))
+    # The friction used at any finite creepage: the closed form below the bound, the
+    # saturated mu0 A where eta + phi a would overflow (at speed 0: mu0).
+    assert float(falling.friction_used(0.01, 0.0, 0.0, A, 0.36, 10.0)) == pytest.approx(
+        float(mu_used), rel=1e-14)
+    assert float(falling.friction_used(0.0, 1.65e308, 1.58e308, 0.09, 0.36, 10.0)) == (
+        pytest.approx(0.36 * 0.38, rel=1e-14))
+    assert float(falling.friction_used(0.0, 1.65e308, 1.58e308, 0.09, 0.36, 0.0)) == 0.36
     with pytest.raises(ValueError, match="speed"):
         polach(A, B, N, 1e-3, 0.0, 0.0, MU, G, NU, model=falling)
     with pytest.raises(ValueError, match="k_S <= k_A"):

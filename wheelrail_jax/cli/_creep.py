@@ -56,20 +56,22 @@ _PAD_SIZES = (16, 256, 4096)
 _PASSTHROUGH = ("id", "case", "name")
 
 
-def _positive(v):
-    return None if v > 0.0 else "must be > 0"
+@dataclasses.dataclass(frozen=True)
+class _RangeCheck:
+    """A value check: `check(v)` gives None or the message for one value, `check.valid(a)`
+    the mask of valid values of an array (a chunk's column at once)."""
+
+    valid: Callable[[np.ndarray], np.ndarray]
+    message: str
+
+    def __call__(self, value: float) -> str | None:
+        return None if self.valid(np.float64(value)) else self.message
 
 
-def _nonnegative(v):
-    return None if v >= 0.0 else "must be >= 0"
-
-
-def _poisson(v):
-    return None if 0.0 <= v < 0.5 else "must lie in [0, 0.5)"
-
-
-def _unit_interval(v):
-    return None if 0.0 < v <= 1.0 else "must lie in (0, 1]"
+_positive = _RangeCheck(lambda v: v > 0.0, "must be > 0")
+_nonnegative = _RangeCheck(lambda v: v >= 0.0, "must be >= 0")
+_poisson = _RangeCheck(lambda v: (0.0 <= v) & (v < 0.5), "must lie in [0, 0.5)")
+_unit_interval = _RangeCheck(lambda v: (0.0 < v) & (v <= 1.0), "must lie in (0, 1]")
 
 
 # Checks applied to every key of this name that a model reads (finite is always required).
@@ -104,6 +106,8 @@ class CreepModel:
     - `checks`: extra value checks `key -> check(value) -> message or None`.
     - `case_check`: check of a whole case `check(values) -> message or None` (relations
       between keys); the message should name the key.
+    - `case_valid`: optional vectorised `case_check`: `case_valid(columns) -> mask` of the
+      cases that pass (a chunk at once); the cases it rejects get `case_check`'s message.
     - `description`: one line for `--list-models`.
     - `outputs`: the output keys, in the order of the CSV columns.
     - `flags`: output keys whose nonzero value adds a warning (`key -> message`) to the row.
@@ -116,6 +120,7 @@ class CreepModel:
         default_factory=dict
     )
     case_check: Callable[[dict[str, float]], str | None] | None = None
+    case_valid: Callable[[dict[str, np.ndarray]], np.ndarray] | None = None
     description: str = ""
     outputs: tuple[str, ...] = ("fx_N", "fy_N", "mz_Nm")
     flags: Mapping[str, str] = dataclasses.field(default_factory=dict)
@@ -197,6 +202,7 @@ MODELS: dict[str, CreepModel] = {
         case_check=lambda v: None if v["k_s"] <= v["k_a"] else (
             f"key 'k_s': must be <= k_a = {v['k_a']}, got {v['k_s']}"
         ),
+        case_valid=lambda c: c["k_s"] <= c["k_a"],
         description="Polach 1999 with spin (eq. 51); optional 2005 k_a, k_s and falling "
         "friction mu0 [(1 - friction_ratio) exp(-friction_decay_s_per_m * w) + "
         "friction_ratio], w = s_C * speed_m_per_s",
@@ -425,10 +431,13 @@ def _fast_validate(records, model: CreepModel, allowed):
     ok &= np.all(np.isfinite(matrix), axis=1)
     for j, key in enumerate(own):
         for check in (KEY_CHECKS.get(key), model.checks.get(key)):
-            if check is not None:
-                messages = np.frompyfunc(check, 1, 1)(matrix[:, j])
-                ok &= np.equal(messages, None)
-    if model.case_check is not None:
+            if isinstance(check, _RangeCheck):
+                ok &= check.valid(matrix[:, j])
+            elif check is not None:
+                ok &= np.equal(np.frompyfunc(check, 1, 1)(matrix[:, j]), None)
+    if model.case_valid is not None:
+        ok &= np.asarray(model.case_valid(dict(zip(own, matrix.T))), dtype=bool)
+    elif model.case_check is not None:
         for i in np.flatnonzero(ok):
             if model.case_check(dict(zip(own, matrix[i].tolist()))):
                 ok[i] = False
@@ -468,22 +477,23 @@ def _evaluate_chunk(records, model: CreepModel, allowed) -> list[dict]:
     outputs = model.evaluate(columns)
     names = list(outputs)
     arrays = [np.asarray(outputs[k], dtype=float)[:len(valid)] for k in names]
-    finite = np.all(np.isfinite(np.stack(arrays)), axis=0) if arrays else []
-    lists = [a.tolist() for a in arrays]
+    finite = np.all(np.isfinite(np.stack(arrays)), axis=0) if arrays else np.ones(0, bool)
     flagged = [(model.flags[k], np.asarray(outputs[k])[:len(valid)] != 0) for k in names
                if k in model.flags]
-    for row, i in enumerate(index.tolist()):
-        out = results[i]
-        out.update(zip(names, (values[row] for values in lists)))
-        if not finite[row]:
-            bad = [k for k, a in zip(names, arrays) if not math.isfinite(a[row])]
-            for k in bad:
-                out[k] = None
-            out["error"] = (f"line {out['line']}: the model gave a non-finite result "
-                            f"({', '.join(bad)}); the inputs are outside its valid range")
-        warnings = [message for message, mask in flagged if mask[row]]
-        if warnings:
-            out["warnings"] = warnings
+    rows_out = [results[i] for i in index.tolist()]
+    for out, values in zip(rows_out, zip(*(a.tolist() for a in arrays))):
+        out.update(zip(names, values))
+    # Only the few failed or flagged rows need more than their values.
+    for row in np.flatnonzero(~finite).tolist():
+        out = rows_out[row]
+        bad = [k for k, a in zip(names, arrays) if not math.isfinite(a[row])]
+        for k in bad:
+            out[k] = None
+        out["error"] = (f"line {out['line']}: the model gave a non-finite result "
+                        f"({', '.join(bad)}); the inputs are outside its valid range")
+    if flagged:
+        for row in np.flatnonzero(np.any([mask for _, mask in flagged], axis=0)).tolist():
+            rows_out[row]["warnings"] = [message for message, mask in flagged if mask[row]]
     return results
 
 
