@@ -137,6 +137,11 @@ def _evaluate_polach(columns):
     return {"fx_N": fx, "fy_N": fy, "mz_Nm": mz, "mu_used": mu_used, "f_over_mu_n": ratio}
 
 
+def _polach_factor_order(values):
+    """k_S <= k_A (Polach 2005), for one case or for columns of cases."""
+    return values["k_s"] <= values["k_a"]
+
+
 _POLACH_ARGS = (
     "a_m", "b_m", "normal_force_N", "xi", "eta", "phi_per_m", "mu", "shear_modulus_Pa",
     "poisson_ratio", "k_a", "k_s", "friction_ratio", "friction_decay_s_per_m", "speed_m_per_s",
@@ -199,10 +204,10 @@ MODELS: dict[str, CreepModel] = {
                   "friction_decay_s_per_m": 0.0, "speed_m_per_s": 0.0},
         evaluate=_evaluate_polach,
         outputs=("fx_N", "fy_N", "mz_Nm", "mu_used", "f_over_mu_n"),
-        case_check=lambda v: None if v["k_s"] <= v["k_a"] else (
+        case_check=lambda v: None if _polach_factor_order(v) else (
             f"key 'k_s': must be <= k_a = {v['k_a']}, got {v['k_s']}"
         ),
-        case_valid=lambda c: c["k_s"] <= c["k_a"],
+        case_valid=_polach_factor_order,
         description="Polach 1999 with spin (eq. 51); optional 2005 k_a, k_s and falling "
         "friction mu0 [(1 - friction_ratio) exp(-friction_decay_s_per_m * w) + "
         "friction_ratio], w = s_C * speed_m_per_s",
@@ -408,21 +413,19 @@ def _fast_validate(records, model: CreepModel, allowed):
         lambda record: (record[required[0]],))
     rows, ok = [], np.zeros(len(records), dtype=bool)
     for i, (_, record) in enumerate(records):
+        values = None
         if type(record) is dict and allowed.issuperset(record):
             try:
                 values = take(record)
-            except KeyError:
-                values = None
-            if values is not None:
-                if not record.keys().isdisjoint(optional):
-                    values += tuple(record.get(k, d) for k, d in zip(optional, defaults))
-                else:
-                    values += defaults
-                if _NUMBER_TYPES.issuperset(map(type, values)):
-                    ok[i] = True
-                    rows.append(values)
-                    continue
-        rows.append((0.0,) * len(own))
+            except KeyError:  # a required key missing: `_validate` names it
+                pass
+        if values is not None:
+            if record.keys().isdisjoint(optional):
+                values += defaults
+            else:
+                values += tuple(record.get(k, d) for k, d in zip(optional, defaults))
+            ok[i] = _NUMBER_TYPES.issuperset(map(type, values))
+        rows.append(values if ok[i] else (0.0,) * len(own))
     try:
         with np.errstate(all="ignore"):
             matrix = np.array(rows, dtype=float).reshape(len(records), len(own))

@@ -103,7 +103,6 @@ def kbtnh_lookup_reduced(table, g, psi, v, alpha, chi):
     strides = [3 * int(s) for s in np.cumprod((1,) + shape[:0:-1])[::-1]]
     s_a = strides[3]
     flat = table.values.reshape(-1)
-    block_of = jax.vmap(lambda start: jax.lax.dynamic_slice(flat, (start,), (s_a + 6,)))
     base_gpa = i_g * strides[0] + i_p * strides[1] + i_a * s_a
     lo = hi = jnp.zeros(g.shape + (3,), dtype=flat.dtype)
     for corner in range(8):
@@ -111,7 +110,7 @@ def kbtnh_lookup_reduced(table, g, psi, v, alpha, chi):
         (iv, tv), (ic, tc) = loc_v[bg], loc_c[bg]
         start = (base_gpa + bg * strides[0] + bp * strides[1] + (iv + bv) * strides[2]
                  + ic * strides[4])
-        block = block_of(start.reshape(-1)).reshape(start.shape + (s_a + 6,))
+        block = _slices(flat, start, s_a + 6)
         weight = ((t_g if bg else 1.0 - t_g) * (t_p if bp else 1.0 - t_p)
                   * (tv if bv else 1.0 - tv))[..., None]
         w_c = tc[..., None]
@@ -121,12 +120,17 @@ def kbtnh_lookup_reduced(table, g, psi, v, alpha, chi):
     return _blend_alpha(lo, hi, t_a), clipped
 
 
+def _slices(flat, starts, size):
+    """`flat[start:start + size]` for each of the `starts` (...,): shape (..., size), as one
+    slice gather (far cheaper on CPU than `size` scalar gathers)."""
+    take = jax.vmap(lambda start: jax.lax.dynamic_slice(flat, (start,), (size,)))
+    return take(starts.reshape(-1)).reshape(starts.shape + (size,))
+
+
 def _two_rows(axes, i):
     """Rows i and i + 1 of the per-slab `axes` (n_g, n) for each point: (..., 2, n)."""
     n = axes.shape[1]
-    flat = axes.reshape(-1)
-    take = jax.vmap(lambda start: jax.lax.dynamic_slice(flat, (start,), (2 * n,)))
-    return take((i * n).reshape(-1)).reshape(i.shape + (2, n))
+    return _slices(axes.reshape(-1), i * n, 2 * n).reshape(i.shape + (2, n))
 
 
 def _blend_alpha(lo, hi, t):
