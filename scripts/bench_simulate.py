@@ -5,6 +5,7 @@ with the time ratio t_sim / t_Hertz and the error ratio of eq. 58 (reference: no
 at 0.1 mm / 2.5 deg) printed beside the paper's values.
 
     python scripts/bench_simulate.py --scenarios            # the three scenarios, both methods
+    python scripts/bench_simulate.py --scenarios --out runs  # and keep every run's results
     python scripts/bench_simulate.py --fig15 --duration 10  # the batch study
     python scripts/bench_simulate.py --fig15 --duration 2 --settings 0.2,5   # a subset
 
@@ -16,7 +17,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
+import pathlib
 import time
 
 import numpy as np
@@ -66,8 +67,10 @@ def scenarios(args):
         base = load_scenario(name)
         if args.duration:
             base = dataclasses.replace(base, duration_s=min(args.duration, base.duration_s))
-        for method in ("hertz", "nonhertz"):
-            _, r = run(base, method=method)
+        for method in args.methods:
+            res, r = run(base, method=method)
+            if args.out:
+                res.save(pathlib.Path(args.out) / f"{name}_{method}")
             print(f"| {name} | {method} | {base.duration_s:g} | {r['compile_s']:.1f} | {r['wall_s']:.1f} | "
                   f"{r['rtf']:.1f} | {r['steps']} ({r['rejected']}) | {r['rhs']} | {r['status']}", flush=True)
 
@@ -112,6 +115,9 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scenarios", action="store_true")
     p.add_argument("--names", nargs="+", default=["wheelset_tangent", "bogie_tangent", "vehicle_curve"])
+    p.add_argument("--methods", nargs="+", default=["hertz", "nonhertz"], choices=["hertz", "nonhertz"])
+    p.add_argument("--out", default=None, help="folder: each scenario run's results.csv and summary.json "
+                   "go to OUT/NAME_METHOD")
     p.add_argument("--fig15", action="store_true")
     p.add_argument("--duration", type=float, default=None, help="simulated time [s] (default: the scenario's)")
     p.add_argument("--restitution", type=float, nargs="+", default=[0.75, 1.0])

@@ -302,7 +302,7 @@ def test_damped_force_calibrated_law_restitutes_e():
     np.testing.assert_allclose(out, [1000 * (1 + chi * 0.5)], rtol=1e-12)
 
 
-@pytest.mark.slow  # the windowed path is not used by evaluate_contacts: checked in the slow suite
+@pytest.mark.slow  # spheres at four batch shapes; the pipeline test below covers the window in the default suite
 @pytest.mark.parametrize("scaling", ["constant", "ellipticity"])
 def test_window_gives_the_full_grid_results(scaling):
     """Spheres of patch radius 3-14 mm at ds = 0.2 mm: `kp_contacts` on a 10 mm window
@@ -351,3 +351,43 @@ def test_window_gives_the_full_grid_results(scaling):
     with pytest.raises(ValueError, match="window"):
         kp_patch_from_profiles(wheel, rail, 0.0, 0.0, FLAT, FLAT, 1e-4, R0, ds=ds,
                                max_half_width=half, window=0.03)
+
+
+def test_pipeline_window_and_contactless_zone_match_the_full_grid():
+    """`evaluate_contacts` on S1002 / UIC60 1:40 with the flange clear of the rail: the
+    10 mm strip window gives the full +-20 mm grid's forces, patches and SDEC to 1e-12;
+    the flange zone, skipped without contact, reports finite zeros; a 4 mm window that
+    the tread patch outgrows is flagged `truncated`, never silently cut."""
+    import wheelrail_jax as wr
+    from wheelrail_jax.rigid import planar_contact_height
+
+    geometry = wr.WheelsetGeometry.build(wr.split_tread_flange(wr.s1002()), nominal_radius=0.46,
+                                         profile_distance=1.5)
+    track = wr.tangent_track(wr.uic60(cant=1 / 40))
+    z0, roll0 = planar_contact_height(geometry, track, 2e-3)
+    state = wr.WheelsetState(y=2e-3, z=z0 - 6e-5, roll=roll0)
+    velocity, omega = jnp.array([10.0, 0.0, 0.0]), jnp.array([0.0, 10.0 / 0.46, 0.0])
+
+    def run(window):
+        model = wr.ContactModel(method="nonhertz", ds=4e-4, dtheta=math.radians(10.0),
+                                strip_window=window)
+        return jax.jit(lambda s: wr.evaluate_contacts(model, geometry, track, s, velocity, omega))(state)
+
+    full, windowed, narrow = run(None), run(0.01), run(0.004)
+    tread, flange = (slice(None), 0), (slice(None), 1)
+    assert bool(jnp.all(full.in_contact[tread])) and not bool(jnp.any(full.in_contact[flange]))
+    assert windowed.patch.y.shape[-1] == 51 and full.patch.y.shape[-1] == 101
+    for name in ("normal_force", "max_pressure", "a", "b", "psi", "length", "width", "area",
+                 "fx", "fy", "mz", "force"):
+        np.testing.assert_allclose(getattr(windowed, name), getattr(full, name), rtol=1e-12,
+                                   atol=1e-12, err_msg=name)
+    assert not bool(jnp.any(windowed.truncated))
+    for res in (full, windowed):
+        for name in ("normal_force", "a", "b", "length", "width", "area", "fx", "fy"):
+            value = getattr(res, name)[flange]
+            assert bool(jnp.all(value == 0.0)), name
+        assert all(bool(jnp.all(jnp.isfinite(v))) for v in jax.tree_util.tree_leaves(res)
+                   if jnp.issubdtype(v.dtype, jnp.floating) and v is not res.contacts.unknowns)
+    assert bool(jnp.all(narrow.truncated[tread]))
+    with pytest.raises(ValueError, match="strip_window"):
+        wr.ContactModel(method="nonhertz", ds=4e-4, strip_window=0.003)

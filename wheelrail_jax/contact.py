@@ -43,7 +43,7 @@ from .materials import Material
 from .normal import (
     DampingState,
     damping_factor,
-    kp_normal_force,
+    kp_contacts,
     reference_velocity,
     reference_velocity_rate,
 )
@@ -51,9 +51,9 @@ from .patch import (
     DEFAULT_EPSILON,
     KPPatch,
     hertz_ellipse_from_penetration,
-    kp_patch_from_profiles,
     profile_to_patch_map,
     sdec_parameters,
+    strip_grid,
 )
 from .tangential import Polach, kbtnh_forces
 from .tables_location import find_kbtnh_table
@@ -173,6 +173,13 @@ class ContactModel(eqx.Module):
     - `dtheta`: angular step of the KP integral [rad] (static, default 5 deg).
     - `max_half_width`: largest patch extent on either side of the contact point [m]
       (static, default 20 mm); patches reaching it are flagged `truncated`.
+    - `strip_window`: static half-width [m] of a strip window around the contact point
+      (`normal.kp_contacts`), or None (default) for the full `max_half_width` grid. The
+      window holds the same strips y_i = i ds and polar radii, so the results are the full
+      grid's; a patch reaching the window's end is flagged `truncated` (a simulation
+      counts such samples in its summary: rerun with a wider window). Simulations use a
+      10 mm window (`normal.DEFAULT_WINDOW`; tread patches at the paper's loads reach
+      5-8 mm from Q): half the strips and radii of the default grid.
     - `tangential`: static `CreepLaw`, `"kbtnh"` (eq. 52-56; default for `"nonhertz"`) or
       `"polach"` (eq. 51; default for `"hertz"`, on the Hertz ellipse or the
       SDEC-equivalent ellipse). `"kbtnh"` with `"hertz"` treats the ellipse as an SDEC
@@ -195,6 +202,7 @@ class ContactModel(eqx.Module):
     ds: float = eqx.field(static=True, default=1e-4)
     dtheta: float = eqx.field(static=True, default=math.radians(5.0))
     max_half_width: float = eqx.field(static=True, default=0.02)
+    strip_window: float | None = eqx.field(static=True, default=None)
     tangential: CreepLaw | None = eqx.field(static=True, default=None, converter=_optional_enum(CreepLaw, "tangential"))
     kbtnh_table: object = None
     polach: Polach = Polach()
@@ -217,6 +225,11 @@ class ContactModel(eqx.Module):
         if not (self.max_half_width > 10 * self.ds and self.max_half_width <= 0.05):
             raise ValueError(
                 f"max_half_width must lie in (10 ds, 0.05 m], got {self.max_half_width}"
+            )
+        if self.strip_window is not None and not (10 * self.ds <= self.strip_window <= self.max_half_width):
+            raise ValueError(
+                f"strip_window must be None or lie in [10 ds, max_half_width] = "
+                f"[{10 * self.ds}, {self.max_half_width}] m, got {self.strip_window}"
             )
         check_range("epsilon", self.epsilon, 0.0, 1.0, low_open=True)
         check_range("friction coefficient", self.friction, 0.0)
@@ -269,21 +282,30 @@ class ContactResult(eqx.Module):
 
 
 def _nonhertz_zone(model: ContactModel, zone_profile, rail_profile, contacts: ContactPoints):
-    """KP patch, force and SDEC for one zone; `contacts` leaves have one leading axis."""
+    """KP patch and force for one zone; `contacts` leaves have one leading axis.
+
+    A zone with no contact anywhere in the batch (a flange on tangent track) skips the
+    strips and the polar integral (one `lax.cond` on a scalar; under an outer `vmap` both
+    branches run): its patch arrays are then zero except the strip grid, and every result
+    that `evaluate_contacts` reports for it is the no-contact zero it is anyway."""
     wheel_map = profile_to_patch_map(contacts.frame, contacts.wheel_axes)
     rail_map = profile_to_patch_map(contacts.frame, contacts.rail_axes)
     delta = jnp.where(contacts.in_contact, contacts.penetration, 0.0)
 
-    def one(yw, yr, mw, mr, d, radius):
-        patch = kp_patch_from_profiles(
-            zone_profile, rail_profile, yw, yr, mw, mr, d, radius, model.epsilon,
-            ds=model.ds, max_half_width=model.max_half_width, scaling=model.kp_scaling.value,
+    def evaluate():
+        return kp_contacts(
+            zone_profile, rail_profile, contacts.wheel_y, contacts.rail_y, wheel_map, rail_map,
+            delta, contacts.rolling_radius_q, model.epsilon, model.material, ds=model.ds,
+            max_half_width=model.max_half_width, dtheta=model.dtheta,
+            scaling=model.kp_scaling.value, window=model.strip_window, fallback=False,
         )
-        return patch, kp_normal_force(patch, model.material, dtheta=model.dtheta)
 
-    return jax.vmap(one)(
-        contacts.wheel_y, contacts.rail_y, wheel_map, rail_map, delta, contacts.rolling_radius_q
-    )
+    def no_contact():
+        zeros = jax.tree_util.tree_map(lambda s: jnp.zeros(s.shape, s.dtype), jax.eval_shape(evaluate))
+        grid = strip_grid(model.ds, model.strip_window or model.max_half_width)
+        return eqx.tree_at(lambda r: r[0].y, zeros, jnp.broadcast_to(grid, zeros[0].y.shape))
+
+    return jax.lax.cond(jnp.any(contacts.in_contact), evaluate, no_contact)
 
 
 def evaluate_contacts(

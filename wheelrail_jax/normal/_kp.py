@@ -225,6 +225,7 @@ def kp_contacts(
     dtheta: float = math.radians(5.0),
     scaling: str = "constant",
     window: float | None = DEFAULT_WINDOW,
+    fallback: bool = True,
     iterations: int = DEFAULT_NEWTON_ITERATIONS,
 ):
     """KP patches (eq. 22-33) and normal forces (eq. 44-49) of a batch of contacts, on
@@ -236,11 +237,16 @@ def kp_contacts(
     the batch reaches the window's end (strips or radii), the whole batch is recomputed on
     the full `max_half_width` grid (one `lax.cond` on a scalar: under an outer `vmap` both
     branches run); a patch reaching `max_half_width` is flagged `truncated` as before.
+    With `fallback=False` the window is all: a patch reaching it is flagged `truncated`.
+    The fallback's `lax.cond` is not free on XLA:CPU even when it is not taken: in a
+    compiled loop of `evaluate_contacts` calls for two wheelsets it added about 0.7 ms per
+    call, 1.7x the window alone (2-core CPU, 2026-12-17), so the contact pipeline uses
+    `fallback=False`.
 
     **Arguments:** as `patch.kp_patch_from_profiles` and `kp_normal_force`, with a leading
     batch axis on `wheel_y`, `rail_y` (n,), `wheel_map`, `rail_map` (n, 2, 2), `delta`,
     `rolling_radius` (n,); `epsilon` a scalar or (n,); `window` [m] (static; None or
-    >= `max_half_width`: the full grid only).
+    >= `max_half_width`: the full grid only); `fallback` (static).
 
     **Returns:** `(KPPatch, KPNormal)` with leading axis n. The patch's strip arrays (`y`,
     `g_und`, `x_lead_sq`, `x_lead`, `inside`, `epsilon`) cover the window only; its scalar
@@ -277,4 +283,6 @@ def kp_contacts(
                                      patch.inside, patch.epsilon)),
         ), normal
 
+    if not fallback:
+        return small
     return jax.lax.cond(jnp.any(small[1].truncated), full_grid, lambda: small)

@@ -34,6 +34,7 @@ from ..contact import ContactModel
 from ..geometry import WheelsetGeometry
 from ..materials import Material
 from ..multibody import MotionState, VehicleModel, build_vehicle
+from ..normal import DEFAULT_WINDOW
 from ..profiles import rail_profile, split_tread_flange, wheel_profile
 from ..rigid import centred_height
 from ..tangential import sdec_rho
@@ -88,13 +89,17 @@ def _track(scenario: Scenario):
 
 
 def contact_model(scenario: Scenario) -> ContactModel:
-    """The `ContactModel` of a scenario's `[contact]` table."""
+    """The `ContactModel` of a scenario's `[contact]` table. Non-Hertzian patches are
+    evaluated on a strip window of `normal.DEFAULT_WINDOW` (10 mm) around the contact
+    point where the strip width allows it (ds <= 1 mm); samples whose patch reaches it
+    are counted in the summary's `flags.truncated_patch_samples`."""
     c = scenario.contact
     material = Material(young_modulus=c.young_modulus_pa, poisson_ratio=c.poisson_ratio,
                         shear_modulus=c.shear_modulus_pa)
     return ContactModel(
         method=c.method, material=material, friction=c.friction, epsilon=c.epsilon,
         kp_scaling=c.kp_scaling, ds=c.ds_m, dtheta=math.radians(c.dtheta_deg),
+        strip_window=DEFAULT_WINDOW if DEFAULT_WINDOW >= 10 * c.ds_m else None,
         restitution=c.restitution, damping_law=c.damping_law,
     )
 
@@ -465,9 +470,21 @@ def simulate(scenario, *, out_dir=None, progress=True) -> SimulationResult:
         "parameters": _plain(scenario),
         "scenario": _scenario_summary(scenario, model),
     }
+    if flags and flags["truncated_patch_samples"]:
+        summary["warnings"] = [
+            f"{flags['truncated_patch_samples']} contact samples had a non-Hertzian patch reaching "
+            f"the strip window ({_window_text(model.contact)}): their patch and force are cut "
+            "there (flags.truncated_patch_samples)"
+        ]
     if writer is not None:
         summary = writer.finish(summary)
     return SimulationResult(time=columns["time_s"], columns=columns, summary=summary, status=status)
+
+
+def _window_text(contact: ContactModel) -> str:
+    if contact.strip_window is None:
+        return f"max_half_width = {contact.max_half_width * 1e3:g} mm"
+    return f"{contact.strip_window * 1e3:g} mm around the contact point"
 
 
 def _result_message(result) -> str:
