@@ -5,7 +5,7 @@
 One `evaluate_contacts` evaluation of 1, 2 and 4 wheelsets inside a compiled
 `lax.fori_loop` of `--loop` calls (no Python dispatch): S1002 split into tread and flange
 zones on UIC50 1:20 (`uic50(cant=1/20)`), r0 = 0.43 m, every wheelset 50 um below rigid
-contact (near the bogie load of the paper, about 55 kN per wheel), the lateral shift
+contact (27-31 kN per tread with the KP model, about 2.7x the bogie load), the lateral shift
 changing by a few micrometres from one iteration to the next so that nothing is constant
 folded. The carry accumulates the vertical forces (nothing is dead code).
 
