@@ -22,7 +22,6 @@ import time
 
 import numpy as np
 
-import wheelrail_jax as wr
 from wheelrail_jax.simulate import load_scenario, simulate
 
 # Fig. 15 of the paper: time ratio (e = 0.75, 1) and error ratio (e = 0.75, 1).
