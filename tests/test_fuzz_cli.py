@@ -61,6 +61,33 @@ def test_creep_rows_random_and_adversarial(cases):
     check_rows(rows)
 
 
+json_lines = st.one_of(
+    st.dictionaries(st.sampled_from(KEYS + ["id"]), adversarial_numbers, max_size=4).map(
+        lambda case: json.dumps(case)),
+    # fragments that would merge into one value, or split into two, if lines were joined
+    st.sampled_from(["[1", "2]", "1, 2", '{"a_m": [1', '2]}', '2]}, {"b_m": 1}', '"x', 'y"',
+                     "{}", "null", "NaN", '{"a_m": 1} {"b_m": 2}', "\ufeff{}", "   ", ""]),
+    st.text(max_size=10),
+)
+
+
+@FAST
+@given(st.lists(json_lines, min_size=1, max_size=12))
+@example(lines=['{"a_m": [1', '2]}', "{}"])
+@example(lines=['{"a_m": [1', '2]}, 0, {}'])  # as many values as if not merged
+@example(lines=["{}", "1, 2"])
+def test_jsonl_chunks_parse_as_their_lines_one_by_one(tmp_path_factory, lines):
+    """The chunked parse of a case file gives, for every line, what `json.loads` of that line
+    alone gives (a record, or an error for the line)."""
+    path = tmp_path_factory.mktemp("jsonl") / "cases.jsonl"
+    text = "\n".join(line.replace("\n", " ").replace("\r", " ") for line in lines)
+    path.write_text(text, encoding="utf-8")
+    with path.open(encoding="utf-8", newline="") as stream:
+        expected = [_creep._parse_line(n, t) for n, t in enumerate(stream, start=1)
+                    if not t.isspace()]
+    assert list(_creep._read_jsonl(path)) == expected
+
+
 finite = st.floats(allow_nan=False, allow_infinity=False)
 
 

@@ -41,6 +41,7 @@ import math
 import operator
 import os
 import pathlib
+import secrets
 import sys
 from collections.abc import Callable, Iterable, Iterator, Mapping
 
@@ -253,25 +254,47 @@ def _open_text(path):
     return open(path, encoding="utf-8", errors="replace", newline="")
 
 
+# A chunk of lines is parsed in one `json.loads` call, the lines joined by a separator no
+# input can contain (a random token per process). A line that is not exactly one JSON value
+# (`[1` then `2]`, or `1, 2`) moves a separator off the top level, the chunk's parse no
+# longer alternates values and tokens, and that chunk is parsed line by line instead.
+_TOKEN = secrets.token_hex(16)
+_SEPARATOR = f',"{_TOKEN}",'
+_PARSE_CHUNK = 4096
+
+
+def _parse_line(number, text) -> tuple[int, dict | str]:
+    try:
+        record = json.loads(text)
+    except json.JSONDecodeError as err:
+        return number, f"invalid JSON ({err.msg})"
+    except (ValueError, RecursionError) as err:  # huge integers, deep nesting
+        return number, f"invalid JSON ({type(err).__name__}: {str(err)[:80]})"
+    if not isinstance(record, dict):
+        return number, "a case must be a JSON object"
+    return number, record
+
+
+def _parse_chunk(numbers, texts) -> list[tuple[int, dict | str]]:
+    try:
+        parsed = json.loads("[" + _SEPARATOR.join(texts) + "]")
+    except (ValueError, RecursionError):
+        parsed = None
+    if (parsed is not None and len(parsed) == 2 * len(texts) - 1
+            and parsed[1::2].count(_TOKEN) == len(texts) - 1
+            and all(type(record) is dict for record in parsed[0::2])):
+        return list(zip(numbers, parsed[0::2]))
+    return [_parse_line(number, text) for number, text in zip(numbers, texts)]
+
+
 def _read_jsonl(path) -> Iterator[tuple[int, dict | str]]:
     """Yield (line number, dict or error message) for each non-blank line."""
     stream = _open_text(path)
     try:
-        for number, text in enumerate(stream, start=1):
-            if not text.strip():
-                continue
-            try:
-                record = json.loads(text)
-            except json.JSONDecodeError as err:
-                yield number, f"invalid JSON ({err.msg})"
-                continue
-            except (ValueError, RecursionError) as err:  # huge integers, deep nesting
-                yield number, f"invalid JSON ({type(err).__name__}: {str(err)[:80]})"
-                continue
-            if not isinstance(record, dict):
-                yield number, "a case must be a JSON object"
-                continue
-            yield number, record
+        lines = ((n, t) for n, t in enumerate(stream, start=1) if not t.isspace())
+        while chunk := list(itertools.islice(lines, _PARSE_CHUNK)):
+            numbers, texts = zip(*chunk)
+            yield from _parse_chunk(numbers, texts)
     finally:
         if stream is not sys.stdin:
             stream.close()
