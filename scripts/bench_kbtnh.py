@@ -7,7 +7,8 @@ Prints, all measured in this process:
 1. solver milliseconds per case (the reference settings and FASTSIM as a baseline) for one
    shape's creepage batch, which shares the patch set-up;
 2. each table's full generation time (recorded in its metadata while it was generated);
-3. interpolation nanoseconds per point at batch 1024 (value and gradient);
+3. interpolation nanoseconds per point at batch 1024 (value and gradient; `--lookup-only`
+   prints only this);
 4. **error table by g band** (0.1-1, 1-5, 5-10): each table against fresh exact solves at
    random points of CONTACT's SDEC design (the one of ../shared/.../sdec_exact_public.json):
    per shape g log-uniform in the band, psi uniform in [-0.9, 0.9]; per point 22 % pure spin
@@ -87,7 +88,16 @@ def lookup_speed(table, n=1024):
             ((g_lo, g_hi), (-0.9, 0.9), (-1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0))]
     value = jax.jit(lambda *a: kbtnh_lookup(table, *a))
     grad = jax.jit(jax.vmap(jax.grad(lambda *a: kbtnh_lookup(table, *a)[1], argnums=(2, 3, 4))))
-    return _best_time(value, *args) / n, _best_time(grad, *args) / n
+    # Best of 30: single runs of this half-millisecond call vary by 1.5x on a shared CPU.
+    return (_best_time(value, *args, repeat=30, number=50) / n,
+            _best_time(grad, *args, repeat=30, number=50) / n)
+
+
+def print_lookup_speed(tables):
+    print("3. interpolation at batch 1024 (best of 30 runs of 50 calls):")
+    for p, t in tables.items():
+        t_val, t_grad = lookup_speed(t)
+        print(f"  {p}: {t_val * 1e9:.0f} ns/point, gradient {t_grad * 1e9:.0f} ns/point")
 
 
 def _full_slip_spin_moment(g, psi, n_grid=240):
@@ -237,6 +247,8 @@ def main() -> None:
     parser.add_argument("--skip-uniform", action="store_true")
     parser.add_argument("--skip-contact", action="store_true")
     parser.add_argument("--convergence", action="store_true")
+    parser.add_argument("--lookup-only", action="store_true",
+                        help="only the interpolation time (section 3)")
     args = parser.parse_args()
     settings = {**DEFAULT_SETTINGS["exact"], **json.loads(args.settings or "{}")}
     paths = [args.table] + args.baseline
@@ -252,6 +264,9 @@ def main() -> None:
             print(f"  slabs g = {part['g']} from grid {part['grid']}, settings "
                   f"{part['settings']}, created {part['created_utc']}")
 
+    if args.lookup_only:
+        print_lookup_speed(tables)
+        return
     if not args.skip_speed:
         print("1. solver time per case (one shape, batch of 1260 table creepages):")
         ext = table_grid("extended")
@@ -262,10 +277,7 @@ def main() -> None:
             setup, per_case = solver_speed("exact", settings, batch, g)
             print(f"  exact {exact_grid_size(g, settings)} at g = {g:g}: {per_case * 1e3:.2f} "
                   f"ms/case (set-up + compile {setup:.1f} s)")
-        print("3. interpolation at batch 1024:")
-        for p, t in tables.items():
-            t_val, t_grad = lookup_speed(t)
-            print(f"  {p}: {t_val * 1e9:.0f} ns/point, gradient {t_grad * 1e9:.0f} ns/point")
+        print_lookup_speed(tables)
 
     bands = [BANDS[int(b)] for b in args.bands.split(",")]
     print(f"4. error against fresh exact solves, CONTACT's SDEC design, {args.shapes} shapes x "

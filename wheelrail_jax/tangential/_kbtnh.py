@@ -98,26 +98,30 @@ def kbtnh_lookup_reduced(table, g, psi, v, alpha, chi):
         loc_c.append((ic, tc))
     # Values in the table's order (g, psi, v, alpha, chi, 3): the two chi nodes of both
     # alpha nodes lie in one contiguous block of stride_alpha + 6 numbers, so the 32 corners
-    # are 8 slice gathers (one per g, psi, v corner) instead of 32 scalar gathers.
+    # are one gather of 8 slices per point (one per g, psi, v corner).
     shape = table.values.shape[:5]
     strides = [3 * int(s) for s in np.cumprod((1,) + shape[:0:-1])[::-1]]
     s_a = strides[3]
-    flat = table.values.reshape(-1)
     base_gpa = i_g * strides[0] + i_p * strides[1] + i_a * s_a
-    lo = hi = jnp.zeros(g.shape + (3,), dtype=flat.dtype)
+    starts, weights, t_chi = [], [], []
     for corner in range(8):
         bg, bp, bv = ((corner >> k) & 1 for k in range(3))
         (iv, tv), (ic, tc) = loc_v[bg], loc_c[bg]
-        start = (base_gpa + bg * strides[0] + bp * strides[1] + (iv + bv) * strides[2]
-                 + ic * strides[4])
-        block = _slices(flat, start, s_a + 6)
-        weight = ((t_g if bg else 1.0 - t_g) * (t_p if bp else 1.0 - t_p)
-                  * (tv if bv else 1.0 - tv))[..., None]
-        w_c = tc[..., None]
-        lo = lo + weight * ((1.0 - w_c) * block[..., 0:3] + w_c * block[..., 3:6])
-        hi = hi + weight * ((1.0 - w_c) * block[..., s_a:s_a + 3]
-                            + w_c * block[..., s_a + 3:s_a + 6])
-    return _blend_alpha(lo, hi, t_a), clipped
+        starts.append(base_gpa + bg * strides[0] + bp * strides[1] + (iv + bv) * strides[2]
+                      + ic * strides[4])
+        weights.append((t_g if bg else 1.0 - t_g) * (t_p if bp else 1.0 - t_p)
+                       * (tv if bv else 1.0 - tv))
+        t_chi.append(tc)
+    blocks = _slices(table.values.reshape(-1), jnp.stack(starts, axis=-1), s_a + 6)
+    # (..., corner, alpha node, chi node, component)
+    corners = jnp.concatenate([blocks[..., 0:6], blocks[..., s_a:s_a + 6]], axis=-1).reshape(
+        blocks.shape[:-1] + (2, 2, 3))
+    t_chi = jnp.stack(t_chi, axis=-1)
+    w = jnp.stack(weights, axis=-1)[..., None] * jnp.stack([1.0 - t_chi, t_chi], axis=-1)
+    # One contraction: XLA materialises it once instead of re-summing the corners in
+    # every consumer of the two alpha-node values.
+    nodes = jnp.einsum("...kc,...kacf->...af", w, corners)
+    return _blend_alpha(nodes[..., 0, :], nodes[..., 1, :], t_a), clipped
 
 
 def _slices(flat, starts, size):
