@@ -9,7 +9,7 @@ from _mbench import parse_ref_out
 
 from wheelrail_jax.detection import find_contacts
 from wheelrail_jax.geometry import WheelsetGeometry, WheelsetState
-from wheelrail_jax.profiles import s1002, split_tread_flange, uic60
+from wheelrail_jax.profiles import s1002, split_tread_flange, uic50, uic60
 from wheelrail_jax.rigid import (
     equivalent_conicity,
     planar_contact_height,
@@ -179,3 +179,23 @@ def test_centred_height_matches_contact_start_value():
     assert abs(z - (0.46 - 0.1821e-3)) < 1.5e-6
     tread = find_contacts(geometry, track, WheelsetState(z=z)).penetration[:, 0]
     np.testing.assert_allclose(np.asarray(tread), 0.0, atol=2e-8)
+
+
+@pytest.mark.slow
+def test_convex_tread_keeps_the_tread_contact_continuous_up_to_flange_contact():
+    """S1002 on UIC50 1:20. A tread that keeps the throat flatter than 13.5 mm (the default
+    split) has a second gap minimum in the throat: as the wheelset shifts towards the
+    flange the tread contact jumps from u = +6.4 mm to the throat (u < -15 mm) before the
+    flange touches. The strictly convex tread of Fig. 9a (radius 2 m: the throat replaced
+    by a straight line) has one minimum, and the contact moves by less than 1.5 mm per
+    0.25 mm of shift up to the flange contact (6.25-6.5 mm)."""
+    track = tangent_track(uic50(cant=0.05), gauge=1.435)
+    shifts = jnp.arange(0.0, 6.26e-3, 0.25e-3)
+    steps = {}
+    for radius in (0.0135, 2.0):
+        geometry = WheelsetGeometry.build(split_tread_flange(s1002(), conformal_radius=radius),
+                                          nominal_radius=0.43, profile_distance=1.5)
+        u = np.asarray(rigid_contact(geometry, track, shifts).contacts.wheel_y[:, 0, 0])
+        steps[radius] = np.abs(np.diff(u))
+    assert steps[0.0135].max() > 0.015
+    assert steps[2.0].max() < 1.5e-3

@@ -59,16 +59,43 @@ def test_bogie_wheel_loads(method):
                                4200.0 * G, rtol=0.01)
 
 
-@pytest.mark.xfail(run=False, strict=True, reason="the leading wheelset stalls on a contact jump inside the "
-                   "S1002 tread zone (y = 5.35 mm on UIC50 1:20) at the clothoid entry: README, Vehicle simulation")
-def test_vehicle_curve_flange_contact():
-    cols = _run("vehicle_curve")
+@pytest.fixture(scope="module")
+def curve_runs():
     sc = load_scenario("vehicle_curve")
-    arc = (cols["ws1_s_m"] > sc.track.transition_in_m + 10) & (
-        cols["ws1_s_m"] < sc.track.transition_in_m + sc.track.curve_length_m - 10)
+    return {m: simulate(dataclasses.replace(sc, contact=dataclasses.replace(sc.contact, method=m)),
+                        progress=False) for m in ("hertz", "nonhertz")}
+
+
+@pytest.mark.parametrize("method", ["hertz", "nonhertz"])
+def test_vehicle_curve_flange_and_tread_contact(curve_runs, method):
+    """Fig. 19: flange contact on the outer (left) wheel of each bogie's leading wheelset
+    through the whole arc, nearly constant, near -38 mm; tread contact points of all wheels
+    within the paper's u_w = 5.5 to 18 mm (1 mm margin)."""
+    res = curve_runs[method]
+    assert res.status == "completed", res.summary["reason"]
+    cols = res.columns
+    curve = res.summary["scenario"]
     for lead in (1, 3):
+        s = cols[f"ws{lead}_s_m"]
+        arc = (s > curve["curve_start_m"]) & (s < curve["curve_end_m"])
         flange = cols[f"ws{lead}_left_flange_N_N"][arc]
         assert np.all(flange > 0), f"ws{lead}: flange contact lost in the arc"
-        assert np.std(flange) < 0.15 * np.mean(flange)
-    u = cols["ws1_left_flange_wheel_u_m"][arc]
-    assert np.all((u < -0.025) & (u > -0.045))
+        assert np.std(flange) < 0.05 * np.mean(flange)
+        u = cols[f"ws{lead}_left_flange_wheel_u_m"][arc]
+        assert np.all((u < -0.036) & (u > -0.040))
+    landed = cols["time_s"] > 1.0
+    for i in (1, 2, 3, 4):
+        for side in ("left", "right"):
+            on = landed & (cols[f"ws{i}_{side}_tread_N_N"] > 0)
+            u = cols[f"ws{i}_{side}_tread_wheel_u_m"][on]
+            assert np.all((u > 0.0045) & (u < 0.019)), (i, side, u.min(), u.max())
+
+
+def test_vehicle_curve_kbtnh_inputs_at_the_flange(curve_runs):
+    """Fig. 21: the flange patch is elongated (g = a/b above 5, the paper's table ends at 5);
+    where it leaves the extended table (g > 10) the lookups are counted as clipped."""
+    res = curve_runs["nonhertz"]
+    on = res.columns["ws1_left_flange_N_N"] > 0
+    g = res.columns["ws1_left_flange_g"][on]
+    assert np.median(g) > 5.0
+    assert res.summary["flags"]["kbtnh_clipped_samples"] >= np.sum(g > 10.0)

@@ -253,6 +253,7 @@ _RANGES = (
     ("track.tangent_after_m", 0.0, 1e5, False, False),
     ("wheel.nominal_radius_m", 0.2, 0.7, False, False),
     ("wheel.profile_distance_m", 1.0, 1.8, False, False),
+    ("wheel.tread_conformal_radius_m", 0.0, 1e3, True, False),
     ("contact.restitution", 0.0, 1.0, True, False),
     ("contact.friction", 0.0, 1.0, False, False),
     ("contact.epsilon", 0.0, 1.0, True, False),

@@ -108,7 +108,9 @@ def build_model(scenario: Scenario) -> VehicleModel:
     """The `multibody.VehicleModel` of a scenario (profiles, track, contact, vehicle)."""
     wc = scenario.wheel
     geometry = WheelsetGeometry.build(
-        split_tread_flange(wheel_profile(wc.profile)), nominal_radius=wc.nominal_radius_m,
+        split_tread_flange(wheel_profile(wc.profile),
+                           conformal_radius=wc.tread_conformal_radius_m),
+        nominal_radius=wc.nominal_radius_m,
         profile_distance=wc.profile_distance_m,
     )
     track = _track(scenario)

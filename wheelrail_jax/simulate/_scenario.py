@@ -86,11 +86,19 @@ class TrackConfig:
 @dataclasses.dataclass(frozen=True)
 class WheelConfig:
     """Wheel profile (name `s1002` or file path), split into tread and flange (Fig. 9a);
-    nominal radius r0 and distance between the profile origins H (Tab. 4)."""
+    nominal radius r0 and distance between the profile origins H (Tab. 4).
+
+    `tread_conformal_radius_m` is `profiles.tread_flange_split`'s `conformal_radius`: the
+    tread part keeps the throat where it is flatter than this radius. The default 13.5 mm
+    keeps S1002's throat from y = -33.25 mm (the tread the Manchester benchmark touches);
+    2 m or more gives the strictly convex tread of the paper's Fig. 9a (S1002: from
+    +12.8 mm, the rest of the throat replaced by a straight line), on which the tread
+    contact moves continuously up to flange contact instead of jumping to the throat."""
 
     profile: str = "s1002"
     nominal_radius_m: float = 0.43
     profile_distance_m: float = 1.5
+    tread_conformal_radius_m: float = 0.0135
 
 
 @dataclasses.dataclass(frozen=True)
