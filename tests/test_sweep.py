@@ -6,6 +6,8 @@ device), in a subprocess with 4 forced host devices, and on Dask local clusters 
 rerun computes.
 """
 
+import csv
+import io
 import json
 import os
 import pathlib
@@ -176,8 +178,9 @@ def test_interrupted_sweep_resumes_and_failures_are_recorded(reference, tmp_path
     assert len(t["key"]) == 5 and sorted(t["status"]) == ["failed"] + ["ok"] * 4
     failed = t["status"].index("failed")
     assert "no_such_wheel" in t["error"][failed]
-    csv = (out / "results.csv").read_text().splitlines()
-    assert len(csv) == 6 and "left_penetration_m" in csv[0]
+    # a failed row's error is a traceback over several lines, in one quoted CSV field
+    rows = list(csv.reader(io.StringIO((out / "results.csv").read_text())))
+    assert len(rows) == 6 and "left_penetration_m" in rows[0]
     # a third run has nothing left to do
     assert main(args) == 0
     assert json.loads(capsys.readouterr().out)["computed"] == 0
