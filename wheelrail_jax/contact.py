@@ -35,7 +35,7 @@ import jax
 import jax.numpy as jnp
 import optimistix as optx
 
-from ._checks import check_range
+from ._checks import check_range, is_concrete
 from .creepage import creepages
 from .detection import ContactPoints, find_contacts
 from .geometry import WheelsetGeometry, WheelsetState, wheelset_rotation
@@ -533,11 +533,12 @@ def _solve_load(model, geometry, track, q0, shift, yaw, load, velocity, angular_
 
     solver = optx.Newton(rtol=1e-10, atol=1e-9)
     sol = optx.root_find(residual, solver, q0, max_steps=iterations, throw=False, has_aux=True)
-    # The unknowns and results of the last evaluation, one Newton step (below the
-    # tolerances) before `sol.value`: the pipeline is not compiled a second time.
-    q, res, fz = sol.aux
+    # The results of the last evaluation, one Newton step (below the tolerances) before
+    # `sol.value`: the pipeline is not compiled a second time. Optimistix gives them no
+    # derivative; `sol.value` has the implicit-function one (see `static_contact`).
+    _, res, fz = sol.aux
     ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.abs(fz - load) < 1e-3 * load)
-    return q, res, fz, ok
+    return sol.value, res, fz, ok
 
 
 def static_contact(
@@ -628,5 +629,10 @@ def static_contact(
             )
             if bool(converged):
                 break
+        if not is_concrete(*jax.tree_util.tree_leaves((model, geometry, track))):
+            # Differentiated: the results at the solution, whose derivatives then follow
+            # the implicit function theorem through `q`.
+            res, fz = _evaluate_at(model, geometry, track, q, shift_a, yaw_a, velocity,
+                                   angular_velocity, override)
     state = WheelsetState(y=shift, z=q[0], roll=q[1], yaw=yaw)
     return StaticSolution(state=state, result=res, vertical_force=fz, converged=converged)
