@@ -8,6 +8,7 @@ the model at a known epsilon, recovered from a start 27 % away.
 import json
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -71,6 +72,29 @@ def test_matches_scipy_curve_fit_values_and_standard_errors(optimizer):
         assert res.std_error[name] == pytest.approx(math.sqrt(pcov[k, k]),
                                                     rel=1e-4 if optimizer == "lm" else 1e-2)
     assert res.history[-1] <= res.history[0]
+
+
+def test_noisy_loss_stops_at_its_floor():
+    """A loss with a non-smooth floor (as an adaptive-step simulation's, where steps are
+    accepted and rejected by noise): the fit stops there, at the minimum to the noise level;
+    with patience = 1 it stops at the first evaluation that does not improve the best loss."""
+    t, y = _decay_problem(0.0)
+    params = [Parameter("a", 1.0, 0.0, None), Parameter("k", 0.5, 0.0, 5.0)]
+
+    def residuals(v):
+        exact = v["a"] * jnp.exp(-v["k"] * t) + 0.4 - y
+        return exact + jax.lax.stop_gradient(1e-6 * jnp.sin(1e9 * v["a"] + 7.0 * t))
+
+    res = calibrate(residuals, params, progress=False, max_iterations=200)
+    assert res.converged and res.iterations < 60
+    assert res.params["a"] == pytest.approx(2.5, rel=1e-5)
+    assert res.params["k"] == pytest.approx(1.3, rel=1e-5)
+    first = calibrate(residuals, params, progress=False, max_iterations=200, patience=1)
+    assert first.converged and first.message == "no improvement in 1 evaluations"
+    h = first.history
+    assert h[-1] > min(h[:-1]) and all(b <= a for a, b in zip(h[:-2], h[1:-1]))
+    with pytest.raises(ValueError, match="patience"):
+        calibrate(residuals, params, progress=False, patience=0)
 
 
 def test_report_is_strict_json_and_plot(tmp_path):

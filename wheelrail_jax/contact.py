@@ -529,14 +529,14 @@ def _solve_load(model, geometry, track, q0, shift, yaw, load, velocity, angular_
                             override)
         pos = fz > 0
         root = jnp.where(pos, jnp.where(pos, fz, 1.0) ** (2.0 / 3.0), 0.0)
-        return (root - target) * 1e-3, (q, res, fz)
+        return (root - target) * 1e-3, (res, fz)
 
     solver = optx.Newton(rtol=1e-10, atol=1e-9)
     sol = optx.root_find(residual, solver, q0, max_steps=iterations, throw=False, has_aux=True)
     # The results of the last evaluation, one Newton step (below the tolerances) before
     # `sol.value`: the pipeline is not compiled a second time. Optimistix gives them no
     # derivative; `sol.value` has the implicit-function one (see `static_contact`).
-    _, res, fz = sol.aux
+    res, fz = sol.aux
     ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.abs(fz - load) < 1e-3 * load)
     return sol.value, res, fz, ok
 

@@ -96,6 +96,7 @@ def calibrate(
     ftol: float = 1e-10,
     gtol: float = 1e-12,
     xtol: float = 1e-10,
+    patience: int = 8,
     jacobian: str = "forward",
     progress: bool = True,
 ) -> Calibration:
@@ -113,7 +114,9 @@ def calibrate(
     - Stopping rule, checked after every evaluation: converged when the best loss improved by
       less than `ftol` times itself on an accepted step, when the gradient's largest
       component (unconstrained) is below `gtol`, or when the step's largest component is below
-      `xtol` (1 + |u|); not converged after `max_iterations` evaluations.
+      `xtol` (1 + |u|), or when the best loss has not improved in `patience` consecutive
+      evaluations (the floor of a noisy loss, such as an adaptive-step simulation's, where
+      steps are accepted and rejected by noise); not converged after `max_iterations`.
     - `jacobian`: `"forward"` (default) or `"reverse"` mode for dr/du.
     - `progress`: tqdm bar with the loss and the current values.
 
@@ -132,6 +135,8 @@ def calibrate(
         raise ValueError(f"jacobian must be 'forward' or 'reverse', got {jacobian!r}")
     if max_iterations < 1:
         raise ValueError(f"max_iterations must be >= 1, got {max_iterations}")
+    if patience < 1:
+        raise ValueError(f"patience must be >= 1, got {patience}")
     jac = _jacobian_fn(residuals, parameters, jacobian)
     opt = levenberg_marquardt() if optimizer is None else optimizer
     opt = optax.with_extra_args_support(opt)
@@ -140,6 +145,7 @@ def calibrate(
     state = opt.init(u)
     history: list[float] = []
     best = None  # (loss, u, r, J)
+    stalled = 0
     converged, message = False, f"stopped after max_iterations = {max_iterations}"
     bar = tqdm(total=max_iterations, desc="calibrate", unit="eval", disable=not progress)
     try:
@@ -160,6 +166,10 @@ def calibrate(
                 best = (loss, u, r, j)
                 if previous is not None and previous - loss <= ftol * previous:
                     converged, message = True, "relative loss change below ftol"
+            if finite:
+                stalled = 0 if best[0] == loss else stalled + 1
+            if stalled >= patience:
+                converged, message = True, f"no improvement in {patience} evaluations"
             grad = best[3].T @ best[2]
             values = {p.name: float(p.to_physical(best[1][k])) for k, p in enumerate(parameters)}
             bar.set_postfix(loss=f"{best[0]:.3e}", **{k: f"{v:.6g}" for k, v in values.items()})
