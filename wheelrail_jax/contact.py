@@ -54,6 +54,7 @@ from .patch import (
     profile_to_patch_map,
     sdec_parameters,
     strip_grid,
+    strip_window_half_width,
 )
 from .tangential import Polach, kbtnh_forces
 from .tables_location import find_kbtnh_table
@@ -69,6 +70,7 @@ __all__ = [
     "evaluate_contacts",
     "wheelset_load",
     "static_contact",
+    "solve_vertical_load",
     "StaticSolution",
     "default_kbtnh_table",
 ]
@@ -226,11 +228,7 @@ class ContactModel(eqx.Module):
             raise ValueError(
                 f"max_half_width must lie in (10 ds, 0.05 m], got {self.max_half_width}"
             )
-        if self.strip_window is not None and not (10 * self.ds <= self.strip_window <= self.max_half_width):
-            raise ValueError(
-                f"strip_window must be None or lie in [10 ds, max_half_width] = "
-                f"[{10 * self.ds}, {self.max_half_width}] m, got {self.strip_window}"
-            )
+        strip_window_half_width(self.ds, self.max_half_width, self.strip_window, "strip_window")
         check_range("epsilon", self.epsilon, 0.0, 1.0, low_open=True)
         check_range("friction coefficient", self.friction, 0.0)
         check_range("the coefficient of restitution", self.restitution, 0.0, 1.0,
@@ -519,9 +517,29 @@ def _evaluate_at(model, geometry, track, q, shift, yaw, velocity, angular_veloci
     return _vertical(model, geometry, track, q, shift, yaw, velocity, angular_velocity, override)
 
 
-@eqx.filter_jit
-def _solve_load(model, geometry, track, q0, shift, yaw, load, velocity, angular_velocity,
-                override, iterations):
+def solve_vertical_load(model, geometry, track, q0, shift, yaw, load, velocity,
+                        angular_velocity, override=None, iterations: int = 40,
+                        differentiable: bool = True):
+    """Height and roll of a wheelset pressed down by `load` on each wheel: the load balance
+    of `static_contact`, as a pure function of arrays (vmap it over cases, as
+    `sweep.static_batch` does).
+
+    **Arguments:** `model`, `geometry`, `track` as for `evaluate_contacts`; `q0` (2,) start
+    (height [m], roll [rad]); `shift` [m], `yaw` [rad]; `load` [N per wheel]; `velocity`
+    (3,) [m/s]; `angular_velocity` (3,) [rad/s], or a scalar spin [rad/s] about the
+    wheelset's own (rolled, yawed) axle; `override`: prescribed creepages or None;
+    `iterations`: maximum Newton steps (static); `differentiable` (static): evaluate the
+    results again at the solution so that their derivatives follow the implicit function
+    theorem through `q` (the pipeline is traced twice); False returns those of the last
+    Newton evaluation, one step below the tolerances before `q`, without derivatives.
+
+    Optimistix Newton on the residual (F_z^(2/3) - W^(2/3)) 1e-3 of each wheel, nearly
+    linear in the penetration (Hertz: F ~ delta^(3/2)).
+
+    **Returns:** `(q, result, vertical_force, converged)`: `q` (2,) at the solution, with the
+    implicit-function derivative; `result` (`ContactResult`) and `vertical_force` (2,) [N];
+    `converged` (bool): Newton succeeded and each wheel carries `load` to 0.1 %.
+    """
     target = load ** (2.0 / 3.0)
 
     def residual(q, _):
@@ -533,12 +551,15 @@ def _solve_load(model, geometry, track, q0, shift, yaw, load, velocity, angular_
 
     solver = optx.Newton(rtol=1e-10, atol=1e-9)
     sol = optx.root_find(residual, solver, q0, max_steps=iterations, throw=False, has_aux=True)
-    # The results of the last evaluation, one Newton step (below the tolerances) before
-    # `sol.value`: the pipeline is not compiled a second time. Optimistix gives them no
-    # derivative; `sol.value` has the implicit-function one (see `static_contact`).
-    res, fz = sol.aux
+    res, fz = sol.aux  # optimistix does not differentiate its aux
     ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.abs(fz - load) < 1e-3 * load)
+    if differentiable:
+        res, fz = _vertical(model, geometry, track, sol.value, shift, yaw, velocity,
+                            angular_velocity, override)
     return sol.value, res, fz, ok
+
+
+_solve_load = eqx.filter_jit(solve_vertical_load)
 
 
 def static_contact(
@@ -622,17 +643,15 @@ def static_contact(
             return jnp.stack([rigid.z - 2e-5, rigid.roll])
 
         load = jnp.asarray(float(vertical_load))
+        # Differentiated (traced inputs): the results at the solution, whose derivatives
+        # follow the implicit function theorem through `q`.
+        traced = not is_concrete(*jax.tree_util.tree_leaves((model, geometry, track)))
         for start in (planar_start, rigid_start):
             q, res, fz, converged = _solve_load(
                 model, geometry, track, start(), shift_a, yaw_a, load, velocity,
-                angular_velocity, override, iterations,
+                angular_velocity, override, iterations, traced,
             )
             if bool(converged):
                 break
-        if not is_concrete(*jax.tree_util.tree_leaves((model, geometry, track))):
-            # Differentiated: the results at the solution, whose derivatives then follow
-            # the implicit function theorem through `q`.
-            res, fz = _evaluate_at(model, geometry, track, q, shift_a, yaw_a, velocity,
-                                   angular_velocity, override)
     state = WheelsetState(y=shift, z=q[0], roll=q[1], yaw=yaw)
     return StaticSolution(state=state, result=res, vertical_force=fz, converged=converged)

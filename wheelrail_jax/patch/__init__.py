@@ -18,12 +18,14 @@ from ._strips import (
 )
 from ._kp import (
     DEFAULT_EPSILON,
+    MIN_WINDOW_STRIPS,
     SCALINGS,
     KPPatch,
     ellipticity_epsilon,
     kp_patch,
     kp_patch_from_profiles,
     rolling_radius_q,
+    strip_window_half_width,
 )
 from ._sdec import (
     SDECParameters,
@@ -44,12 +46,14 @@ __all__ = [
     "strip_grid",
     "undeformed_distance",
     "DEFAULT_EPSILON",
+    "MIN_WINDOW_STRIPS",
     "SCALINGS",
     "KPPatch",
     "ellipticity_epsilon",
     "kp_patch",
     "kp_patch_from_profiles",
     "rolling_radius_q",
+    "strip_window_half_width",
     "SDECParameters",
     "sdec_from_dimensions",
     "sdec_parameters",

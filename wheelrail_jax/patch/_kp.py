@@ -62,9 +62,13 @@ __all__ = [
     "rolling_radius_q",
     "sqrt_linear_integral",
     "interpolate_on_strips",
+    "MIN_WINDOW_STRIPS",
+    "strip_window_half_width",
 ]
 
 DEFAULT_EPSILON = 0.55
+# A strip window narrower than ten strips cannot hold a patch worth resolving.
+MIN_WINDOW_STRIPS = 10
 SCALINGS = ("constant", "ellipticity")
 # Scaling of the patch that defines the equivalent Hertz problem (exact for a circle).
 _EPSILON_HERTZ = 0.5
@@ -284,15 +288,19 @@ def kp_patch(
     )
 
 
-def _window(ds: float, max_half_width: float, window) -> float:
-    """The strip window's half-width [m]; validated (static)."""
+def strip_window_half_width(ds: float, max_half_width: float, window: float | None,
+                            name: str = "strip window") -> float:
+    """The half-width [m] of the strips evaluated: `window`, or `max_half_width` (the full
+    grid) for None. Raises ValueError (static; its message names the window `name`) unless
+    the window holds at least `MIN_WINDOW_STRIPS` strips of width `ds` [m] and is no wider
+    than `max_half_width` [m]."""
     if window is None:
         return float(max_half_width)
     window = float(window)
-    if not (10.0 * ds <= window <= max_half_width):
+    if not MIN_WINDOW_STRIPS * ds <= window <= max_half_width:
         raise ValueError(
-            f"strip window {window} m must lie in [10 ds, max_half_width] = "
-            f"[{10.0 * ds}, {max_half_width}] m"
+            f"{name} {window} m must lie in [{MIN_WINDOW_STRIPS} ds, max_half_width] = "
+            f"[{MIN_WINDOW_STRIPS * ds}, {max_half_width}] m"
         )
     return window
 
@@ -339,7 +347,7 @@ def kp_patch_from_profiles(
     **Returns:** `KPPatch`.
     """
     strip_count(ds, max_half_width)
-    y = strip_grid(ds, _window(ds, max_half_width, window))
+    y = strip_grid(ds, strip_window_half_width(ds, max_half_width, window))
     g_und, on_profiles = undeformed_distance(
         wheel, rail, wheel_y, rail_y, wheel_map, rail_map, y, iterations
     )

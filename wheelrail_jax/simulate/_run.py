@@ -35,6 +35,7 @@ from ..geometry import WheelsetGeometry
 from ..materials import Material
 from ..multibody import MotionState, VehicleModel, build_vehicle
 from ..normal import DEFAULT_WINDOW
+from ..patch import MIN_WINDOW_STRIPS
 from ..profiles import rail_profile, split_tread_flange, wheel_profile
 from ..rigid import centred_height
 from ..tangential import sdec_rho
@@ -99,7 +100,7 @@ def contact_model(scenario: Scenario) -> ContactModel:
     return ContactModel(
         method=c.method, material=material, friction=c.friction, epsilon=c.epsilon,
         kp_scaling=c.kp_scaling, ds=c.ds_m, dtheta=math.radians(c.dtheta_deg),
-        strip_window=DEFAULT_WINDOW if DEFAULT_WINDOW >= 10 * c.ds_m else None,
+        strip_window=DEFAULT_WINDOW if DEFAULT_WINDOW >= MIN_WINDOW_STRIPS * c.ds_m else None,
         restitution=c.restitution, damping_law=c.damping_law,
     )
 

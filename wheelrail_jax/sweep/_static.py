@@ -1,12 +1,11 @@
 """Static contact analyses (paper §7.1) as one vmapped, shardable batch.
 
 `contact.static_contact` takes one case with Python scalars (checked before jit), so it
-cannot be vmapped; `static_batch` solves the same load balance for a batch of cases with
-traced shift, yaw, load, epsilon and friction: per case, optimistix Newton on the
-wheelset height and roll with the residual (F_z^(2/3) - W^(2/3)) 1e-3 on each wheel,
-started from the rigid contact geometry lowered by 20 um, free rolling about the wheelset's
-own axle at `speed` (the settings of `static_contact`, which `tests/test_sweep.py` checks
-case by case). Gradients through the solve use optimistix's implicit differentiation.
+cannot be vmapped; `static_batch` solves the same load balance
+(`contact.solve_vertical_load`) for a batch of cases with traced shift, yaw, load, epsilon
+and friction, started from the rigid contact geometry lowered by 20 um, free rolling about
+the wheelset's own axle at `speed` (the settings of `static_contact`, which
+`tests/test_sweep.py` checks case by case).
 """
 
 from __future__ import annotations
@@ -15,10 +14,9 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optimistix as optx
 
-from ..contact import ContactModel, evaluate_contacts
-from ..geometry import WheelsetGeometry, WheelsetState, wheelset_rotation
+from ..contact import ContactModel, solve_vertical_load
+from ..geometry import WheelsetGeometry
 from ..rigid import rigid_contact
 from ..track import RailDatabase
 
@@ -48,26 +46,9 @@ def _one_case(model, geometry, track, q0, shift, yaw, load, epsilon, friction, s
               iterations):
     model = eqx.tree_at(lambda m: (m.epsilon, m.friction), model, (epsilon, friction))
     velocity = jnp.stack([speed, 0.0 * speed, 0.0 * speed])
-    spin = speed / geometry.nominal_radius
-
-    def evaluate(q):
-        state = WheelsetState(y=shift, z=q[0], roll=q[1], yaw=yaw)
-        omega = spin * wheelset_rotation(q[1], yaw)[:, 1]
-        res = evaluate_contacts(model, geometry, track, state, velocity, omega)
-        return res, jnp.sum(res.force[..., 2], axis=-1)
-
-    target = load ** (2.0 / 3.0)
-
-    def residual(q, _):
-        fz = evaluate(q)[1]
-        pos = fz > 0
-        root = jnp.where(pos, jnp.where(pos, fz, 1.0) ** (2.0 / 3.0), 0.0)
-        return (root - target) * 1e-3
-
-    sol = optx.root_find(residual, optx.Newton(rtol=1e-10, atol=1e-9), q0,
-                         max_steps=iterations, throw=False)
-    res, fz = evaluate(sol.value)
-    converged = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.abs(fz - load) < 1e-3 * load)
+    q, res, fz, converged = solve_vertical_load(
+        model, geometry, track, q0, shift, yaw, load, velocity,
+        speed / geometry.nominal_radius, iterations=iterations)
     # per side: the zone with the larger normal force
     zone = jnp.argmax(res.normal_force, axis=-1)
 
@@ -76,7 +57,7 @@ def _one_case(model, geometry, track, q0, shift, yaw, load, epsilon, friction, s
 
     out = {name: pick(getattr(res, name)) for name in STATIC_METRICS}
     out.update(
-        height=sol.value[0], roll=sol.value[1], vertical_force=fz, zone=zone,
+        height=q[0], roll=q[1], vertical_force=fz, zone=zone,
         n_contacts=jnp.sum(res.in_contact, axis=-1), converged=converged,
         truncated=jnp.any(res.truncated, axis=-1),
     )
