@@ -25,6 +25,7 @@ nav:
       - Add a vehicle model: howto/vehicle.md
       - Add a KBTNH table: howto/kbtnh-table.md
   - Notebooks: notebooks.md
+  - Reproduction of the paper: reproduction/index.md
   - Python API:
       - Overview: api/index.md
       - profiles: api/profiles.md

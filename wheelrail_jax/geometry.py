@@ -24,9 +24,10 @@ z = 0 has `z ~ r0`.
 
 (eq. 2-4 in this frame). The tangents are `t_ws = B R_y(alpha) e_x` (rolling direction,
 about +x, eq. 6) and `t_wu = B R_y(alpha) [0, -sign, -z_w'] / sqrt(1 + z_w'^2)` (lateral,
-towards the gauge side, eq. 7). The paper writes the same surfaces with `u = -y` and
-`f_w = -(r0 + z_w)` and one transformation matrix per side (eq. 5); the formulas here are the
-same geometry written once for both sides with the side sign.
+towards the gauge side; the paper's eq. 7 tangent points the other way, to the field side).
+The paper writes the same surfaces with `u = y` and `f_w = -(r0 + z_w)` and one
+transformation matrix per side (eq. 5); the formulas here are the same geometry written
+once for both sides with the side sign (docs/conventions.md).
 
 **Rail surface (eq. 11-16).** `P = r(s_r) + y_r e_y + z_r(y_r) e_z` with the rail database
 frame (`e_y = -n`, `e_z = -b`, see `wheelrail_jax.track`), and the outward rail normal
