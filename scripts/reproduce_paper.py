@@ -31,11 +31,10 @@ for development and tests, in WORK/quick (the full results are never touched) an
 `--out` is given, reported into WORK/quick/report; the report then says at its top that it
 was generated in quick mode.
 
-The compiled simulation chunks contain equinox's runtime checks as host callbacks, which
-JAX's persistent compilation cache does not store (60-90 s of compilation per kind of run
-in every process). The script therefore sets `EQX_ON_ERROR=nan` unless it is set: a failed
-check then gives non-finite values, which `simulate` records as a failed run, and a
-second process compiles a kind of run in about 20 s instead of 75 s.
+The persistent compilation cache is switched on first (`wheelrail_jax.compilation`; it
+also sets `EQX_ON_ERROR=nan`, so that the simulation chunks, whose equinox runtime checks
+are otherwise host callbacks that the cache does not store, are compiled once: about 20 s
+instead of 75 s per kind of run in a second process).
 """
 
 from __future__ import annotations
@@ -1777,9 +1776,11 @@ def parse_args(argv):
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    # Before equinox is imported (module docstring).
-    os.environ.setdefault("EQX_ON_ERROR", "nan")
     t_start = time.perf_counter()
+    import wheelrail_jax as wr
+
+    # First, before JAX and equinox are imported: it also sets EQX_ON_ERROR (docstring).
+    wr.enable_compilation_cache()
     from wheelrail_jax.simulate import check_output_dir
 
     cfg = settings(args.quick)
@@ -1794,15 +1795,12 @@ def main(argv=None) -> int:
     sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))  # paper_static
     import jax
 
-    import wheelrail_jax as wr
-
-    wr.enable_compilation_cache()
     docs = load_docs(work, cfg)
     selected = [s for s in STAGES if args.only is None or s in args.only]
     if "creep" in selected and "static" not in selected and docs["static"] is None:
         selected.insert(0, "static")  # creep needs the static solutions
     info = dict(quick=args.quick, machine=machine(), jax=jax.__version__, commit=commit(),
-                eqx_on_error=os.environ["EQX_ON_ERROR"], stages={})
+                eqx_on_error=os.environ.get("EQX_ON_ERROR", "raise"), stages={})
     try:
         for stage in selected:
             t0 = time.perf_counter()

@@ -11,6 +11,14 @@ runs; only XLA's compilation is skipped).
 - The folder is `$WHEELRAIL_CACHE_DIR` if set, else `$XDG_CACHE_HOME/wheelrail-jax/jax`,
   else `~/.cache/wheelrail-jax/jax`. Deleting it is always safe (entries are keyed by the
   program, the JAX version and the device, and are rebuilt when missing).
+- Equinox's runtime checks (`eqx.error_if`, used by diffrax on its inputs) compile to host
+  callbacks, and JAX does not store a program with host callbacks: a simulation's step
+  function would be compiled again in every process. So the cache also sets
+  `EQX_ON_ERROR=nan` where it is not set and equinox is not imported yet: a failed check
+  then gives non-finite values (a simulation reports them as a failed run, saying where)
+  instead of an exception. Measured (2-core CPU, `wheelrail simulate --scenario
+  wheelset_tangent --duration 0.05`, second process): 53 s of compilation without, 19 s
+  with. Set `EQX_ON_ERROR=raise` to keep the exceptions.
 """
 
 from __future__ import annotations
@@ -52,7 +60,8 @@ def enable_compilation_cache(path=None, *, min_compile_time_s: float = 0.1) -> p
     Call it before the first computation: JAX fixes the cache at its first compilation.
     When JAX is not imported yet, the settings go into the environment variables JAX reads
     at import (`JAX_COMPILATION_CACHE_DIR`, ...), so that this call stays cheap; they are
-    then inherited by child processes too.
+    then inherited by child processes too. Before equinox is imported it also sets
+    `EQX_ON_ERROR=nan` unless set (module docstring).
     """
     folder = pathlib.Path(path).expanduser() if path is not None else default_cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
@@ -69,4 +78,6 @@ def enable_compilation_cache(path=None, *, min_compile_time_s: float = 0.1) -> p
     else:  # JAX reads these variables when it is imported; importing it here costs seconds
         for name, value in settings.items():
             os.environ[name.upper()] = str(value)
+    if "equinox" not in sys.modules:  # equinox reads it at import (module docstring)
+        os.environ.setdefault("EQX_ON_ERROR", "nan")
     return folder
