@@ -685,9 +685,10 @@ def profile_deviation(profiles, runs) -> dict:
             out[zone] = None
             continue
         lo, hi = min(p["min"] for p in ranges) * 1e-3, max(p["max"] for p in ranges) * 1e-3
-        sel = (u >= lo) & (u <= hi)
         diff = np.abs(np.asarray(profiles[f"{zone}_z_m"]) - np.asarray(profiles["s1002_z_m"]))
-        out[zone] = float(diff[sel].max() * 1e6) if sel.any() else None
+        # the range's ends too: a narrow range (the flange's) may hold no sample of u
+        inside = diff[(u >= lo) & (u <= hi)]
+        out[zone] = float(max(np.max(inside, initial=0.0), *np.interp([lo, hi], u, diff)) * 1e6)
     return out
 
 
@@ -1287,7 +1288,10 @@ def section_fig20(doc, plots) -> list:
               "carries, besides the uncompensated centrifugal force, the lateral creep forces "
               "of the leading wheelsets and the bogies' yaw moments; ours is "
               + (f"{min(ratios):.1f}-{max(ratios):.1f}" if ratios else "about 1.8")
-              + " times the paper's (ws1). The first flange contact times follow from "
+              + " times the paper's (ws1); through a 550 m curve the same car still presses "
+              "ws1's flange with 16.9 kN (Hertz, README \"Vehicle simulation\"): the lateral "
+              "creep forces of the leading wheelset's angle of attack are near saturation "
+              "and hardly fall with the radius. The first flange contact times follow from "
               "where our car starts (100 m before the entry clothoid).", ""]
     return lines
 
@@ -1305,10 +1309,12 @@ def section_fig21(doc, plots) -> list:
              "order).", ""]
     if doc is None:
         return lines + _not_run("curve")
-    rows = []
+    rows, alphas = [], []
     for r in _runs_of(doc, "nonhertz"):
         k = r["analysis"].get("kbtnh") or {}
         alpha = k.get("alpha_arc_deg")
+        if alpha and alpha.get("mean") is not None and alpha["mean"] > 90.0:
+            alphas.append(alpha["mean"])
         rows.append([f"{r['restitution']:g}", fmt(k.get("psi_abs_max"), ".3f"),
                      _span(k.get("g")), fmt(k.get("g_at_least_10"), "d"),
                      fmt(k.get("clipped_samples"), "d"),
@@ -1324,8 +1330,13 @@ def section_fig21(doc, plots) -> list:
               "and longer than the paper's table reaches (g ≤ 5). The project's extended "
               "table reaches g = 10 (`tables/README.md`); where the flange patch lies beyond "
               "it the lookups are clipped to g = 10 and counted in `summary.json` "
-              "(`flags.kbtnh_clipped_samples`), as the paper truncates at 5. α and the "
-              "creepages depend on our curve (Fig. 20).", ""]
+              "(`flags.kbtnh_clipped_samples`), as the paper truncates at 5. Our α is the "
+              "direction of the creepage before the table's symmetries, atan2(η, ξ); "
+              "with ξ < 0 the reversal symmetry of Tab. 3 (ξ → −ξ, η → −η) maps it to a "
+              "table α of magnitude 180° − α"
+              + (f" = {180.0 - alphas[0]:.1f}°" if alphas else "")
+              + ", the paper's about 45°: |ξ| ≈ |η|, longitudinal and lateral creep forces "
+              "of the same order. The creepages depend on our curve (Fig. 20).", ""]
     return lines
 
 

@@ -74,7 +74,8 @@ def _load_all() -> None:
 def __getattr__(name):
     import importlib
 
-    if name in _MODULE_OF or name in _SUBPACKAGES:
+    # The compilation cache must be switchable before JAX and equinox are imported.
+    if (name in _MODULE_OF and _MODULE_OF[name] != "compilation") or name in _SUBPACKAGES:
         _load_all()
     if name in _MODULE_OF:
         value = getattr(importlib.import_module(f".{_MODULE_OF[name]}", __name__), name)
