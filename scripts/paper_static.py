@@ -28,8 +28,7 @@ import numpy as np
 import wheelrail_jax  # noqa: F401
 from wheelrail_jax.contact import ContactModel, static_contact
 from wheelrail_jax.geometry import WheelsetGeometry
-from wheelrail_jax.profiles._library import rail_profile, wheel_profile
-from wheelrail_jax.profiles._split import split_tread_flange
+from wheelrail_jax.profiles import rail_profile, split_tread_flange, wheel_profile
 from wheelrail_jax.rigid import rigid_contact
 from wheelrail_jax.track import tangent_track
 

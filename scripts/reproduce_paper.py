@@ -236,13 +236,23 @@ def exact_problem(patch):
     return grid, g[None, :] + x[:, None] ** 2 / (2.0 * radius)
 
 
+_EXACT_NORMALS: dict = {}
+
+
 def exact_normal(patch, normal_force, material):
     """Exact normal solution (`rolling.normal_solve`) on a KP patch's undeformed distance
-    at the KP normal force: `(grid, solution)`."""
+    at the KP normal force: `(grid, solution)`. Solved once per patch, force and material
+    in a process: Fig. 10 reports it and Fig. 11-13 solve the tangential problem on it."""
     from wheelrail_jax.rolling import normal_solve
 
-    grid, h = exact_problem(patch)
-    return grid, normal_solve(grid, h, total_force=normal_force, material=material)
+    key = (float(normal_force), repr(material), patch["ds_m"], patch["rolling_radius_m"],
+           patch["delta_m"], np.asarray(patch["y_m"], float).tobytes(),
+           np.asarray(patch["g_und_m"], float).tobytes())
+    if key not in _EXACT_NORMALS:
+        grid, h = exact_problem(patch)
+        _EXACT_NORMALS[key] = grid, normal_solve(grid, h, total_force=normal_force,
+                                                 material=material)
+    return _EXACT_NORMALS[key]
 
 
 def exact_summary(patch, grid, sol):
