@@ -62,6 +62,27 @@ def test_axis_ratio_solves_the_eccentricity_equation():
     np.testing.assert_allclose(r, 2 * big_k / (np.pi * m), rtol=1e-12)
 
 
+def test_tabulated_coefficients_solve_the_hertz_relation_everywhere():
+    """The interpolated table (module docstring) against scipy at 3000 random curvature
+    ratios from 1 to 1e8, between and near the nodes, and its slope against the
+    derivative of the exact relation."""
+    rng = np.random.default_rng(7)
+    ratios = np.exp(np.concatenate([rng.uniform(0.0, np.log(1e8), 2000),
+                                    rng.uniform(0.0, 1e-2, 1000)]))
+    m, n, r = (np.asarray(v) for v in hertz_coefficients(ratios, 1.0))
+    k_prime = n / m
+    # K from ellipkm1(k'^2): ellipk(1 - k'^2) loses digits for slender ellipses
+    big_k, big_e = ellipkm1(k_prime**2), ellipe(1.0 - k_prime**2)
+    np.testing.assert_allclose((big_e / k_prime**2 - big_k) / (big_k - big_e), ratios, rtol=1e-9)
+    np.testing.assert_allclose(m, (2 * big_e / (np.pi * k_prime**2)) ** (1 / 3), rtol=1e-12)
+    np.testing.assert_allclose(r, 2 * big_k / (np.pi * m), rtol=1e-12)
+    slope = jax.vmap(jax.grad(lambda lat: hertz_coefficients(lat, 1.0)[0]))(jnp.asarray(ratios))
+    h = 1e-6 * ratios
+    fd = (np.asarray(hertz_coefficients(ratios + h, 1.0)[0])
+          - np.asarray(hertz_coefficients(ratios - h, 1.0)[0])) / (2 * h)
+    np.testing.assert_allclose(slope, fd, rtol=1e-6)
+
+
 def test_sphere_is_exact_hertz():
     radius = 0.46
     curvature = 1.0 / (2.0 * radius)

@@ -15,11 +15,12 @@ profile's z axis where the point lies over the rail profile and as the distance 
 (2) Newton iterations on the four unknowns (`lax.while_loop`, at most
 `NEWTON_ITERATIONS`, stopping once every slot has converged; Jacobian by forward mode,
 solved in closed form, steps limited to a few millimetres). (3) Implicit
-differentiation: the iterations run on `stop_gradient`-ed inputs and one final Newton step
-is taken with the `stop_gradient`-ed Jacobian, `x = x* - J^{-1} F(x*, p)`, so the
-derivative of the solution is exactly the implicit-function-theorem value
-`dx/dp = -J^{-1} dF/dp` and no gradient flows through the iterations (first derivatives,
-forward and reverse mode).
+differentiation: the iterations run on `stop_gradient`-ed inputs; the solution `x*` gets,
+through a custom JVP, exactly the implicit-function-theorem derivative
+`dx/dp = -J^{-1} dF/dp` with the Jacobian at `x*`, and no gradient flows through the
+iterations (first derivatives, forward and reverse mode). Without derivatives nothing is
+evaluated for it. Every zone of both wheels is solved in one `vmap` (the zone splines
+stacked, `geometry.StackedSplines`).
 
 **Warm start** (`guess`, for a simulation that carries the previous solution): the scan is
 skipped and at most `WARM_ITERATIONS` Newton steps start from the guess. The warm
@@ -45,7 +46,8 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from .geometry import WheelsetGeometry, WheelsetState, _rx, _rz, profile_values, rail_surface, wheel_surface
+from .geometry import (StackedSplines, WheelsetGeometry, WheelsetState, _rx, _rz, profile_values,
+                       rail_surface, wheel_surface)
 from .track import SIDE_SIGNS, RailDatabase
 
 __all__ = ["ContactPoints", "find_contacts", "scan_gaps"]
@@ -251,8 +253,9 @@ def _converged(f):
 def _newton(x0, fun, iterations: int):
     """Newton iteration from `x0`, stopping once converged (at most `iterations` steps).
 
-    Returns the last iterate, the Jacobian there and whether it converged (finite and
-    every term of eq. 18 below the tolerances)."""
+    Returns the last iterate, corrected by one more Newton step where it converged, the
+    Jacobian of the last evaluation and whether it converged (finite and every term of
+    eq. 18 below the tolerances)."""
     limit = jnp.asarray(_STEP_LIMIT)
 
     def evaluate(x):
@@ -274,20 +277,34 @@ def _newton(x0, fun, iterations: int):
     f0, jac0 = evaluate(x0)
     x, f, jac, _, _ = jax.lax.while_loop(unfinished, step, (x0, f0, jac0, 0, _converged(f0)))
     ok = jnp.all(jnp.isfinite(x)) & jnp.all(jnp.isfinite(f)) & _converged(f)
+    # One more Newton correction from the last evaluation, which costs no evaluation of
+    # eq. 18: it takes a converged residual of up to 1e-9 down to round-off.
+    dx = _solve4(jac, f)
+    x = jnp.where(ok & jnp.all(jnp.isfinite(dx)), x - dx, x)
     return jnp.where(jnp.all(jnp.isfinite(x)), x, x0), jac, ok
 
 
-def _outputs(x_star, jac, converged, zone, geometry, track, side, sign, centre, rotation, spin):
-    """The implicit-function step and every output field for one slot (live inputs)."""
-    args = (zone, geometry, track, side, sign, centre, rotation)
-    # Implicit-function step with the Jacobian at the converged iterate: its value is one
-    # more Newton correction, its derivative -J^{-1} dF/dp. Skipped (zero) where the
-    # iteration did not converge.
-    f_live = _residual(x_star, *args)
-    dx = _solve4(jac, f_live)
-    dx = jnp.where(converged & jnp.all(jnp.isfinite(dx)), dx, 0.0)
-    x = x_star - dx
+@eqx.filter_custom_jvp
+def _implicit_solution(x_star, jac, converged, args):
+    """The converged solution `x*` of eq. 18, whose derivative is the implicit-function
+    value `dx/dp = -J^{-1} dF/dp` (J: the Jacobian at `x*`, `args`: the live inputs of
+    `_residual`); zero where the iteration did not converge. Costs nothing without
+    derivatives (a one-step correction with live inputs evaluated eq. 18 once more)."""
+    return x_star
 
+
+@_implicit_solution.def_jvp
+def _implicit_solution_jvp(primals, tangents):
+    x_star, jac, converged, args = primals
+    _, residual_tangent = eqx.filter_jvp(lambda a: _residual(x_star, *a), (args,), (tangents[3],))
+    dx = _solve4(jac, residual_tangent)
+    return x_star, -jnp.where(converged & jnp.all(jnp.isfinite(dx)), dx, 0.0)
+
+
+def _outputs(x_star, jac, converged, zone, geometry, track, side, sign, centre, rotation, spin):
+    """Every output field for one slot at the solution, differentiable in the live inputs."""
+    args = (zone, geometry, track, side, sign, centre, rotation)
+    x = _implicit_solution(x_star, jac, converged, args)
     res, w, r = _surfaces(x, *args)
     alpha, y_w, s_r, y_r = x
     d = r["point"] - w["point"]
@@ -334,13 +351,15 @@ def _flat_state(state: WheelsetState, names=_NAMES):
 
 
 def _per_side_and_zone(geometry, fn, *slot_args):
-    """Stack `fn(zone, side, sign, *slot_args[:, k])` over sides (vmap) and zones k:
-    leading axes (2, n_zones); `slot_args` have leading axes (2, n_zones)."""
-    per_zone = []
-    for k, zone in enumerate(geometry.wheel_zones):
-        per_zone.append(jax.vmap(lambda side, sign, *a, zone=zone: fn(zone, side, sign, *a))(
-            jnp.arange(2), jnp.asarray(SIDE_SIGNS), *(a[:, k] for a in slot_args)))
-    return jax.tree_util.tree_map(lambda *v: jnp.stack(v, axis=1), *per_zone)
+    """`fn(zone, side, sign, *slot_args[side, zone])` over sides and zones, one `vmap` each
+    (the zones as `StackedSplines`): leading axes (2, n_zones); `slot_args` have leading
+    axes (2, n_zones)."""
+    zones = StackedSplines.stack(geometry.wheel_zones)
+
+    def per_side(side, sign, *side_args):
+        return jax.vmap(lambda zone, *a: fn(zone, side, sign, *a))(zones, *side_args)
+
+    return jax.vmap(per_side)(jnp.arange(2), jnp.asarray(SIDE_SIGNS), *slot_args)
 
 
 def _over_batch(fn, *args):

@@ -49,10 +49,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .profiles import Profile
+from .profiles import Profile, table_interval
 from ._checks import is_concrete
 
 __all__ = [
+    "StackedSplines",
     "WheelsetGeometry",
     "WheelsetState",
     "profile_values",
@@ -203,18 +204,81 @@ def wheelset_rotation(roll, yaw, spin=0.0):
     return _rz(jnp.asarray(yaw)) @ _rx(jnp.asarray(roll)) @ _ry(jnp.asarray(spin))
 
 
-def profile_values(profile: Profile, y):
+class StackedSplines(eqx.Module):
+    """Several profiles' splines in one set of arrays, padded to a common size, so that
+    the contact search evaluates every wheel zone in one `vmap` instead of one program per
+    zone (half the kernels of a two-zone search on the CPU).
+
+    **Fields** (leading axis: profiles; under `vmap` one profile's arrays):
+    `knots` (n, K) [m] (padding beyond `y_max`), `coef` (n, 4, K - 1) (the spline's
+    piecewise-cubic coefficients, highest power first), `y_min`, `y_max` (n,) [m], `last`
+    (n,) int, the index of each profile's last real interval, and the interval tables of
+    `Profile.interval`: `interval_start` (n, buckets), `interval_step` (n,) [m] and the
+    static `interval_span` (the largest of the profiles').
+    """
+
+    knots: jax.Array
+    coef: jax.Array
+    y_min: jax.Array
+    y_max: jax.Array
+    last: jax.Array
+    interval_start: jax.Array
+    interval_step: jax.Array
+    interval_span: int = eqx.field(static=True)
+
+    @classmethod
+    def stack(cls, profiles) -> "StackedSplines":
+        """Stack `profiles` (a sequence of `Profile`); differentiable in their splines."""
+        size = max(p.spline.x.shape[0] for p in profiles)
+        buckets = max(len(p.interval_start) for p in profiles)
+
+        def padded(p):
+            n = p.spline.x.shape[0]
+            # Padding knots lie beyond y_max, where no clipped argument reaches them.
+            extra = p.y_max + 1.0 + jnp.arange(size - n, dtype=float)
+            # Padding buckets repeat the last one, which y_max can reach.
+            start = np.full(buckets, p.interval_start[-1], np.int32)
+            start[:len(p.interval_start)] = p.interval_start
+            return (jnp.concatenate([p.spline.x, extra]),
+                    jnp.pad(p.spline.c, ((0, 0), (0, size - n))), start)
+
+        knots, coef, start = zip(*(padded(p) for p in profiles))
+        return cls(
+            knots=jnp.stack(knots), coef=jnp.stack(coef),
+            y_min=jnp.asarray([p.y_min for p in profiles]),
+            y_max=jnp.asarray([p.y_max for p in profiles]),
+            last=jnp.asarray([p.spline.x.shape[0] - 2 for p in profiles]),
+            interval_start=jnp.asarray(np.stack(start)),
+            interval_step=jnp.asarray([p.interval_step for p in profiles]),
+            interval_span=max(p.interval_span for p in profiles),
+        )
+
+    def contains(self, y):
+        """True where `y` lies on the tabulated profile (one profile's arrays)."""
+        return (y >= self.y_min) & (y <= self.y_max)
+
+    def interval(self, y_clipped):
+        """`Profile.interval` for one profile's arrays."""
+        return table_interval(self.knots, self.interval_start, self.y_min, self.interval_step,
+                              self.interval_span, y_clipped, self.last)
+
+
+def profile_values(profile, y):
     """`(z, z', z'')` of a profile at `y` in one spline-interval lookup.
 
     The same values as `profile.z`, `profile.dz` and `profile.d2z` (linear continuation
     beyond the ends, curvature zero there), evaluated from the spline's piecewise-cubic
-    coefficients with a single search; this keeps the contact search's compiled graph small.
+    coefficients with a single lookup (`Profile.interval`); this keeps the contact search's
+    compiled graph small. `profile`: a `Profile` or one profile of `StackedSplines` (inside
+    a `vmap`).
     """
-    knots = profile.spline.x
-    coef = profile.spline.c
+    if isinstance(profile, Profile):
+        knots, coef = profile.spline.x, profile.spline.c
+    else:
+        knots, coef = profile.knots, profile.coef
     y = jnp.asarray(y, dtype=float)
     yc = jnp.clip(y, profile.y_min, profile.y_max)
-    i = jnp.clip(jnp.searchsorted(knots, yc, side="right"), 1, knots.shape[0] - 1) - 1
+    i = profile.interval(yc)
     t = yc - knots[i]
     c3, c2, c1, c0 = coef[0, i], coef[1, i], coef[2, i], coef[3, i]
     z_c = ((c3 * t + c2) * t + c1) * t + c0
@@ -224,13 +288,13 @@ def profile_values(profile: Profile, y):
     return z_c + dz * (y - yc), dz, jnp.where(inside, d2z, 0.0)
 
 
-def wheel_surface(profile: Profile, r0, half_distance, sign, centre, rotation, alpha, y_w):
+def wheel_surface(profile, r0, half_distance, sign, centre, rotation, alpha, y_w):
     """Point and tangents of a wheel surface (eq. 2-10).
 
     **Arguments:**
 
-    - `profile`: wheel (zone) profile; `r0` [m] nominal radius; `half_distance` H/2 [m];
-      `sign`: +1 left wheel, -1 right wheel.
+    - `profile`: wheel (zone) `Profile` or one profile of `StackedSplines`; `r0` [m]
+      nominal radius; `half_distance` H/2 [m]; `sign`: +1 left wheel, -1 right wheel.
     - `centre` (3,) [m] and `rotation` (3, 3): wheelset centre and the non-spinning rotation
       `R_z(yaw) R_x(roll)`.
     - `alpha` [rad]: physical angle of the point about the axle (0 at the bottom), i.e. the

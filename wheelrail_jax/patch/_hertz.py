@@ -27,12 +27,20 @@ with the approach `delta = r (A + B) c0^2` and the stiffness `N = K_H delta^1.5`
 
 K and E are computed with the arithmetic-geometric mean (12 fixed steps, exact to round-off
 down to k' = 1e-8), written so that `K - E` and `E - k'^2 K` carry no cancellation near the
-circle. k' is found from rho by Newton's method on `ln rho(ln k')` (fixed iteration count,
-start `k' = rho^(-2/3)`); the gradient is the implicit one (a last Newton step taken from the
-stopped-gradient root).
+circle. The coefficients as functions of `ln rho` are tabulated once per process (on first
+use, in NumPy): at 4097 uniform nodes over `0 <= ln rho <= ln 1e8`, k' is solved from rho by
+Newton's method on `ln rho(ln k')` in complex arithmetic with a complex step of 1e-40, so
+each node carries m_maj, n_min and r and their exact derivatives in `ln rho`. The JAX
+functions evaluate the cubic Hermite interpolant of that table: relative error below 1e-13
+against the Newton solution (`tests/test_hertz.py`), derivatives continuous, and one
+gather instead of the 8 Newton steps of 12 AGM steps each (243 small kernels on the CPU,
+23-36 us for the 8 contact slots of two wheelsets inside a simulation's step, against
+about 2 us).
 """
 
 from __future__ import annotations
+
+import functools
 
 import equinox as eqx
 import jax
@@ -52,30 +60,24 @@ __all__ = [
 ]
 
 _AGM_STEPS = 12
-_NEWTON_STEPS = 8
 # Curvature ratios beyond this (a/b beyond about 1e-5) are clipped: the contact is then a line.
 _MAX_RATIO = 1e8
 
 
-def _agm(k_prime):
+def _agm(k_prime, xp=jnp):
     """K(e) and S1 = (1 - E/K) / e^2 for the complementary modulus k' in (0, 1].
 
     AGM (fixed steps) with a_0 = 1, b_0 = k', c_n^2 = e^2 q_n; S1 = sum_n 2^(n-1) q_n is
-    free of the 0/0 at the circle (S1 = 1/2 at k' = 1)."""
+    free of the 0/0 at the circle (S1 = 1/2 at k' = 1). `xp`: `jax.numpy`, or `numpy` for
+    the complex-step table."""
     m = 1.0 - k_prime**2
-
-    def step(_, carry):
-        a, b, q, weight, s1 = carry
+    a, b, q, weight, s1 = 1.0, k_prime, 1.0, 0.5, 0.5
+    for _ in range(_AGM_STEPS):
         a_next = 0.5 * (a + b)
         q = q**2 * m / (16.0 * a_next**2)
         weight = 2.0 * weight
-        return a_next, jnp.sqrt(a * b), q, weight, s1 + weight * q
-
-    ones = jnp.ones_like(k_prime)
-    a, _, _, _, s1 = jax.lax.fori_loop(
-        0, _AGM_STEPS, step, (ones, k_prime, ones, 0.5 * ones, 0.5 * ones)
-    )
-    return jnp.pi / (2.0 * a), s1
+        a, b, s1 = a_next, xp.sqrt(a * b), s1 + weight * q
+    return xp.pi / (2.0 * a), s1
 
 
 def elliptic_integrals(k_prime):
@@ -96,29 +98,32 @@ def _elliptic_integrals(k_prime):
     return big_k, big_k * (1.0 - (1.0 - k_prime**2) * s1)
 
 
-def _log_ratio(log_k_prime):
-    """ln of the curvature ratio max/min as a function of ln k' (minor/major axis ratio)."""
-    k_prime = jnp.exp(log_k_prime)
-    _, s1 = _agm(k_prime)
-    return jnp.log((1.0 - s1) / (k_prime**2 * s1))
+_TABLE_NODES = 4097
+_TABLE_STEP = np.log(_MAX_RATIO) / (_TABLE_NODES - 1)
 
 
-def _newton_step(u, log_rho):
-    f, df = jax.jvp(_log_ratio, (u,), (jnp.ones_like(u),))
-    return jnp.minimum(u - (f - log_rho) / df, 0.0)
+@functools.cache
+def _coefficient_table() -> np.ndarray:
+    """(6, `_TABLE_NODES`): m_maj, n_min, r at `ln rho = j * _TABLE_STEP` and their
+    derivatives in `ln rho` (module docstring)."""
+    complex_step = 1e-40
+    log_rho = _TABLE_STEP * np.arange(_TABLE_NODES) + 1j * complex_step
 
+    def log_ratio(u):  # ln rho as a function of u = ln k'
+        k_prime = np.exp(u)
+        _, s1 = _agm(k_prime, np)
+        return np.log((1.0 - s1) / (k_prime**2 * s1))
 
-def _axis_ratio(log_rho):
-    """k' = minor/major semi-axis ratio for ln(max/min curvature) >= 0, with implicit
-    gradient."""
-    frozen = jax.lax.stop_gradient(log_rho)
-    u = jax.lax.fori_loop(
-        0, _NEWTON_STEPS, lambda _, u: _newton_step(u, frozen), -2.0 / 3.0 * frozen
-    )
-    u = jax.lax.stop_gradient(u)
-    # One more step with gradients: at the root it carries exactly du/dln(rho) = 1 / f'(u).
-    f, df = jax.jvp(_log_ratio, (u,), (jnp.ones_like(u),))
-    return jnp.exp(u - (f - log_rho) / jax.lax.stop_gradient(df))
+    u = -2.0 / 3.0 * log_rho
+    for _ in range(40):
+        slope = (log_ratio(u + 1e-7) - log_ratio(u - 1e-7)) / 2e-7
+        u = u - (log_ratio(u) - log_rho) / slope
+    k_prime = np.exp(u)
+    big_k, s1 = _agm(k_prime, np)
+    big_e = big_k * (1.0 - (1.0 - k_prime**2) * s1)
+    m_major = (2.0 * big_e / (np.pi * k_prime**2)) ** (1.0 / 3.0)
+    values = np.stack([m_major, m_major * k_prime, 2.0 * big_k / (np.pi * m_major)])
+    return np.concatenate([values.real, values.imag / complex_step])
 
 
 def _check_curvatures(curvature_lateral, curvature_longitudinal):
@@ -156,18 +161,20 @@ def hertz_coefficients(curvature_lateral, curvature_longitudinal):
 
 @jax.jit
 def _coefficients(lat, lon):
-    # Compiled once per shape: the fixed-count loops are cheap to run but slow to dispatch
-    # op by op outside jit.
     tiny = jnp.finfo(lat.dtype).tiny
     signed = jnp.log(jnp.maximum(lat, tiny)) - jnp.log(jnp.maximum(lon, tiny))
     # |signed| with the right-hand derivative at 0, so that A = B gets the one-sided slope
     # (m and n are smooth there; a plain abs would give a zero gradient).
     log_rho = jnp.minimum(jnp.where(signed >= 0.0, signed, -signed), np.log(_MAX_RATIO))
-    k_prime = _axis_ratio(log_rho)
-    big_k, big_e = elliptic_integrals(k_prime)
-    m_major = (2.0 * big_e / (jnp.pi * k_prime**2)) ** (1.0 / 3.0)
-    n_minor = m_major * k_prime
-    r = 2.0 * big_k / (jnp.pi * m_major)
+    position = log_rho / _TABLE_STEP
+    j = jnp.clip(jnp.floor(position), 0, _TABLE_NODES - 2).astype(jnp.int32)
+    t = position - j
+    table = jnp.asarray(_coefficient_table())
+    v0, v1 = table[:3, j], table[:3, j + 1]
+    d0, d1 = table[3:, j] * _TABLE_STEP, table[3:, j + 1] * _TABLE_STEP
+    t2, t3 = t * t, t * t * t
+    m_major, n_minor, r = ((2 * t3 - 3 * t2 + 1) * v0 + (t3 - 2 * t2 + t) * d0
+                           + (3 * t2 - 2 * t3) * v1 + (t3 - t2) * d1)
     x_is_major = signed >= 0.0  # B <= A: the rolling direction has the smaller curvature
     m = jnp.where(x_is_major, m_major, n_minor)
     n = jnp.where(x_is_major, n_minor, m_major)

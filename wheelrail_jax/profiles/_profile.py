@@ -37,14 +37,17 @@ class Profile(eqx.Module):
     slope continuous, curvature zero), so Newton iterations that wander off a profile stay
     finite; `contains(y)` tells whether a point is on the real profile.
 
-    Build with `Profile.from_points`, which validates; the fields are the spline and
-    its domain.
+    Build with `Profile.from_points`, which validates; the fields are the spline, its
+    domain and an interval table (`interval`).
     """
 
     spline: interpax.CubicSpline
     y_min: float = eqx.field(static=True)
     y_max: float = eqx.field(static=True)
     kind: str = eqx.field(static=True)
+    interval_start: tuple = eqx.field(static=True)
+    interval_step: float = eqx.field(static=True)
+    interval_span: int = eqx.field(static=True)
     name: str = eqx.field(static=True, default="")
 
     @classmethod
@@ -100,7 +103,21 @@ class Profile(eqx.Module):
                 "(were metres given where millimetres were expected?)"
             )
         spline = interpax.CubicSpline(jnp.asarray(y), jnp.asarray(z), bc_type="not-a-knot")
-        return cls(spline=spline, y_min=float(y[0]), y_max=float(y[-1]), kind=kind, name=name)
+        start, step, span = _interval_table(y)
+        return cls(spline=spline, y_min=float(y[0]), y_max=float(y[-1]), kind=kind,
+                   interval_start=start, interval_step=step, interval_span=span, name=name)
+
+    def interval(self, y_clipped):
+        """Index i of the spline interval `[x_i, x_i+1)` holding `y_clipped` (in `[y_min,
+        y_max]`; the last interval holds `y_max`): `searchsorted(x, y, "right") - 1`, from
+        the bucket table `interval_start` (the interval at each bucket's left edge) and at
+        most `interval_span` comparisons with the following knots. No search loop: on the
+        CPU a binary search is a loop of small kernels, and the contact search and the
+        strip solver look up an interval at every Newton step."""
+        x = self.spline.x
+        return table_interval(x, jnp.asarray(self.interval_start), self.y_min,
+                               self.interval_step, self.interval_span, y_clipped,
+                               x.shape[0] - 2)
 
     @property
     def knots(self) -> tuple[np.ndarray, np.ndarray]:
@@ -141,15 +158,11 @@ class Profile(eqx.Module):
         return self.spline(self._clip(y), 1)
 
     def z_and_slope(self, y):
-        """`(z(y), dz/dy(y))` with one interval search for both (the hot loop of the strip
-        solver); equal to `z` and `dz` to round-off. The search is interpax's (side "right",
-        interval i - 1) with JAX's default binary search: on the project's CPU the unrolled
-        variant was 5-9x slower from 200 to 2*10^5 points, inside a compiled loop and in
-        one call alike."""
+        """`(z(y), dz/dy(y))` with one interval lookup (`interval`) for both (the hot loop
+        of the strip solver); equal to `z` and `dz` to round-off."""
         x, c = self.spline.x, self.spline.c
         yc = self._clip(y)
-        i = jnp.clip(jnp.searchsorted(x, yc, side="right"), 1,
-                     x.shape[0] - 1) - 1
+        i = self.interval(yc)
         t = yc - x[i]
         value = ((c[0, i] * t + c[1, i]) * t + c[2, i]) * t + c[3, i]
         slope = (3.0 * c[0, i] * t + 2.0 * c[1, i]) * t + c[2, i]
@@ -178,3 +191,34 @@ class Profile(eqx.Module):
     def contains(self, y):
         """True where `y` lies on the tabulated profile."""
         return (y >= self.y_min) & (y <= self.y_max)
+
+
+def _interval_table(knots: np.ndarray):
+    """Bucket table of `Profile.interval`: buckets of the mean knot spacing (finer where
+    that would put more than 4 knots in a bucket), the interval at each bucket's left
+    edge (less a guard of 1e-9 of the span against rounding) and the largest number of
+    knots within a bucket and its guards."""
+    span = float(knots[-1] - knots[0])
+    guard = 1e-9 * span
+    for buckets in (knots.size, 2 * knots.size, 4 * knots.size, 8 * knots.size):
+        step = span / buckets
+        edges = knots[0] + step * np.arange(buckets + 1)
+        below = np.searchsorted(knots, edges - guard, side="right")
+        above = np.searchsorted(knots, edges + guard, side="right")
+        count = int(np.max(above[1:] - below[:-1]))
+        if count <= 4:
+            break
+    start = np.clip(below[:-1] - 1, 0, knots.size - 2)
+    return tuple(int(v) for v in start), step, max(count, 1)
+
+
+def table_interval(knots, start_table, y_min, step, span: int, y_clipped, last):
+    """`Profile.interval` on arrays (also for `geometry.StackedSplines`): `knots` (K,),
+    `start_table` (buckets,) int, `y_min` and `step` [m] of the buckets, `span` (static)
+    comparisons, `last` the index of the last real interval."""
+    bucket = jnp.clip(jnp.floor((y_clipped - y_min) / step).astype(jnp.int32), 0,
+                      start_table.shape[0] - 1)
+    start = start_table[bucket]
+    following = jnp.minimum(start[..., None] + jnp.arange(1, span + 1), knots.shape[-1] - 1)
+    passed = jnp.sum(knots[following] <= y_clipped[..., None], axis=-1)
+    return jnp.clip(start + passed, 0, last)
