@@ -371,3 +371,28 @@ def test_fused_value_and_slope_match_the_separate_calls(split):
         np.testing.assert_allclose(slope, profile.dz(y), rtol=1e-12, atol=1e-14)
         grad = jax.vmap(jax.grad(lambda v: profile.z_and_slope(v)[0]))(y)
         np.testing.assert_allclose(grad, slope, rtol=1e-12, atol=1e-14)
+
+
+def test_interval_table_equals_binary_search(split):
+    """`Profile.interval` (bucket table, no search loop) returns the interval of
+    `searchsorted(knots, y, "right") - 1` everywhere, on and next to every knot (the S1002
+    tread has two knots 1.4e-14 m apart), and the stacked zones of the contact search
+    evaluate each zone's spline exactly."""
+    from wheelrail_jax.geometry import StackedSplines, profile_values
+
+    rng = np.random.default_rng(3)
+    for profile in (s1002(), split.tread, split.flange, uic50(cant=1 / 20), uic60()):
+        knots = np.asarray(profile.spline.x)
+        y = np.concatenate([rng.uniform(profile.y_min, profile.y_max, 20000), knots,
+                            np.nextafter(knots, -np.inf), np.nextafter(knots, np.inf)])
+        y = np.clip(y, profile.y_min, profile.y_max)
+        expected = np.clip(np.searchsorted(knots, y, side="right") - 1, 0, knots.size - 2)
+        np.testing.assert_array_equal(np.asarray(profile.interval(jnp.asarray(y))), expected)
+    zones = (split.tread, split.flange)
+    stacked = StackedSplines.stack(zones)
+    for k, zone in enumerate(zones):
+        one = jax.tree_util.tree_map(lambda v, k=k: v[k], stacked)
+        y = jnp.linspace(zone.y_min - 1e-3, zone.y_max + 1e-3, 4001)
+        for got, expected in zip(jax.vmap(lambda v: profile_values(one, v))(y),
+                                 (zone.z(y), zone.dz(y), zone.d2z(y))):
+            np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)

@@ -251,60 +251,62 @@ def _converged(f):
 
 
 def _newton(x0, fun, iterations: int):
-    """Newton iteration from `x0`, stopping once converged (at most `iterations` steps).
+    """Newton iteration from `x0`: at least one step, at most `iterations`, stopping once
+    converged.
 
-    Returns the last iterate, corrected by one more Newton step where it converged, the
-    Jacobian of the last evaluation and whether it converged (finite and every term of
-    eq. 18 below the tolerances)."""
+    Each step evaluates the Jacobian at the iterate and eq. 18 alone at the next one, so
+    the Jacobian is never evaluated at the last iterate, which needs only the
+    convergence test: a warm start that converges in one step costs one Jacobian and two
+    residuals. The last iterate is corrected by one more (chord) step with the last
+    Jacobian, taking a converged residual of up to 1e-9 down to round-off. Returns that
+    solution and whether it converged (finite, every term of eq. 18 below the
+    tolerances)."""
     limit = jnp.asarray(_STEP_LIMIT)
-
-    def evaluate(x):
-        jac, f = jax.jacfwd(lambda v: (lambda r: (r, r))(fun(v)), has_aux=True)(x)
-        return f, jac
 
     def unfinished(carry):
         _, _, _, k, stop = carry
         return (k < iterations) & ~stop
 
     def step(carry):
-        x, f, jac, k, _ = carry
+        x, f, _, k, _ = carry
+        jac = jax.jacfwd(fun)(x)
         dx = _solve4(jac, f)
         finite = jnp.all(jnp.isfinite(dx))
         x = x - jnp.clip(jnp.where(finite, dx, 0.0), -limit, limit)
-        f, jac = evaluate(x)
+        f = fun(x)
         return x, f, jac, k + 1, _converged(f) | ~finite
 
-    f0, jac0 = evaluate(x0)
-    x, f, jac, _, _ = jax.lax.while_loop(unfinished, step, (x0, f0, jac0, 0, _converged(f0)))
+    f0 = fun(x0)
+    x, f, jac, _, _ = jax.lax.while_loop(
+        unfinished, step, (x0, f0, jnp.zeros((4, 4), f0.dtype), 0, jnp.zeros((), bool)))
     ok = jnp.all(jnp.isfinite(x)) & jnp.all(jnp.isfinite(f)) & _converged(f)
-    # One more Newton correction from the last evaluation, which costs no evaluation of
-    # eq. 18: it takes a converged residual of up to 1e-9 down to round-off.
     dx = _solve4(jac, f)
     x = jnp.where(ok & jnp.all(jnp.isfinite(dx)), x - dx, x)
-    return jnp.where(jnp.all(jnp.isfinite(x)), x, x0), jac, ok
+    return jnp.where(jnp.all(jnp.isfinite(x)), x, x0), ok
 
 
 @eqx.filter_custom_jvp
-def _implicit_solution(x_star, jac, converged, args):
+def _implicit_solution(x_star, converged, args):
     """The converged solution `x*` of eq. 18, whose derivative is the implicit-function
     value `dx/dp = -J^{-1} dF/dp` (J: the Jacobian at `x*`, `args`: the live inputs of
-    `_residual`); zero where the iteration did not converge. Costs nothing without
-    derivatives (a one-step correction with live inputs evaluated eq. 18 once more)."""
+    `_residual`); zero where the iteration did not converge. Without derivatives it costs
+    nothing."""
     return x_star
 
 
 @_implicit_solution.def_jvp
 def _implicit_solution_jvp(primals, tangents):
-    x_star, jac, converged, args = primals
-    _, residual_tangent = eqx.filter_jvp(lambda a: _residual(x_star, *a), (args,), (tangents[3],))
+    x_star, converged, args = primals
+    jac = jax.jacfwd(lambda v: _residual(v, *args))(x_star)
+    _, residual_tangent = eqx.filter_jvp(lambda a: _residual(x_star, *a), (args,), (tangents[2],))
     dx = _solve4(jac, residual_tangent)
     return x_star, -jnp.where(converged & jnp.all(jnp.isfinite(dx)), dx, 0.0)
 
 
-def _outputs(x_star, jac, converged, zone, geometry, track, side, sign, centre, rotation, spin):
+def _outputs(x_star, converged, zone, geometry, track, side, sign, centre, rotation, spin):
     """Every output field for one slot at the solution, differentiable in the live inputs."""
     args = (zone, geometry, track, side, sign, centre, rotation)
-    x = _implicit_solution(x_star, jac, converged, args)
+    x = _implicit_solution(x_star, converged, args)
     res, w, r = _surfaces(x, *args)
     alpha, y_w, s_r, y_r = x
     d = r["point"] - w["point"]
@@ -450,8 +452,8 @@ def _find_flat(geometry, track, guess, s_hint, *leaves):
 
         def slot(zone, side, sign, g):
             args = (zone, geo, trk, side, sign, centre, rotation)
-            x_star, jac, ok = _newton(g, lambda v: _residual(v, *args), WARM_ITERATIONS)
-            return x_star, jac, ok & jnp.all(jnp.abs(x_star - g) <= move)
+            x_star, ok = _newton(g, lambda v: _residual(v, *args), WARM_ITERATIONS)
+            return x_star, ok & jnp.all(jnp.abs(x_star - g) <= move)
 
         return _per_side_and_zone(geo, slot, g)
 
@@ -459,24 +461,24 @@ def _find_flat(geometry, track, guess, s_hint, *leaves):
         return _over_batch(cold, *frozen, hint)
 
     if guess is None:
-        x_star, jac, converged = full_search()
+        x_star, converged = full_search()
         used_guess = jnp.zeros((), bool)
     else:
         start = jax.lax.stop_gradient(guess)
         warm_solution = _over_batch(warm, *frozen, start)
-        used_guess = jnp.all(warm_solution[2])
-        x_star, jac, converged = jax.lax.cond(used_guess, lambda: warm_solution, full_search)
+        used_guess = jnp.all(warm_solution[1])
+        x_star, converged = jax.lax.cond(used_guess, lambda: warm_solution, full_search)
 
-    def final(x, y, z, roll, yaw, spin, xs, jc, ok):
+    def final(x, y, z, roll, yaw, spin, xs, ok):
         centre, rotation = _placement(x, y, z, roll, yaw)
         return _per_side_and_zone(
             geometry,
-            lambda zone, side, sign, xs, jc, ok: _outputs(
-                xs, jc, ok, zone, geometry, track, side, sign, centre, rotation, spin),
-            xs, jc, ok,
+            lambda zone, side, sign, xs, ok: _outputs(
+                xs, ok, zone, geometry, track, side, sign, centre, rotation, spin),
+            xs, ok,
         )
 
-    out = _over_batch(final, *leaves, x_star, jac, converged)
+    out = _over_batch(final, *leaves, x_star, converged)
     out["warm_start"] = jnp.broadcast_to(used_guess, converged.shape)
     return out
 
