@@ -30,7 +30,7 @@ def test_undeformed_distance_of_two_circles(gamma):
     r_w, r_r = 0.46, 0.3
     wheel, rail, yq, yp, m = _rotated_circles(gamma, r_w, r_r)
     y = strip_grid(2e-4, 0.015)
-    g, on = jax.jit(undeformed_distance, static_argnums=7)(wheel, rail, yq, yp, m, m, y, 6)
+    g, on = jax.jit(undeformed_distance)(wheel, rail, yq, yp, m, m, y)  # default iterations
     exact = (r_w - np.sqrt(r_w**2 - y**2)) + (r_r - np.sqrt(r_r**2 - y**2))
     np.testing.assert_allclose(g, exact, atol=1e-10)
     assert bool(jnp.all(on))

@@ -18,7 +18,8 @@ when the wheel is rolled or yawed relative to the rail).
 
 For every strip y_i eq. 25 (wheel) and eq. 29 (rail), `M[0] @ [dy, dz(y)] = y_i`, are solved
 for the profile coordinate y by a fixed number of Newton iterations, vectorised over the
-strips, and eq. 26/30 give the ordinates. The undeformed distance (eq. 31) is
+strips, from the root of the profile's osculating parabola at the reference point, and
+eq. 26/30 give the ordinates. The undeformed distance (eq. 31) is
 
     g_und(y_i) = g_w(y_i) - g_r(y_i) + delta = g_w(y_i) - (g_r(y_i) - delta),
 
@@ -36,6 +37,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from ..geometry import profile_values
 from ..profiles import Profile
 
 __all__ = [
@@ -48,9 +50,12 @@ __all__ = [
     "limiting_strips",
 ]
 
-# Newton iterations for eq. 25/29 from the linearised start; tests/test_strips.py checks the
-# result to 1e-10 m on circles inclined by up to 1.1 rad (flange contact) over +-15 mm.
-DEFAULT_NEWTON_ITERATIONS = 6
+# Newton iterations for eq. 25/29 from the osculating-parabola start; tests/test_strips.py
+# checks the result to 1e-10 m on circles inclined by up to 1.1 rad (flange contact) over
+# +-15 mm (two iterations reach 2e-15 m there). On S1002 / UIC60 the four iterations agree
+# with twelve to 1e-18 m on tread strips and to 8e-9 m on flange strips 12 mm from Q,
+# where g_und is millimetres; the linearised start needed six (2026-12-18).
+DEFAULT_NEWTON_ITERATIONS = 4
 
 
 def strip_count(ds: float, max_half_width: float) -> int:
@@ -111,15 +116,22 @@ def solve_profile_strips(profile: Profile, y_ref, patch_map, y_strips, iteration
     **Returns:** `(y_profile, g)`: the profile coordinate of each strip point [m] and its
     ordinate g relative to the body's reference point [m], shapes `(n,)`.
     """
-    z_ref, dz_ref = profile.z_and_slope(y_ref)
+    z_ref, dz_ref, d2z_ref = profile_values(profile, y_ref)
     m = patch_map
 
     def bounded(slope):
         return jnp.where(jnp.abs(slope) > 1e-3, slope, jnp.where(slope >= 0, 1e-3, -1e-3))
 
-    # Linearised start: the strip coordinate divided by the tangent's projection at the
-    # reference point; the projection is ~ +-1 since y_c is the wheel's tangent there.
-    y0 = y_ref + y_strips / bounded(m[0, 0] + m[0, 1] * dz_ref)
+    # Start from the profile's osculating parabola at the reference point:
+    # a d^2 + b d = y_i with b the tangent's projection (~ +-1, y_c is the wheel's tangent
+    # there), solved in the cancellation-free form; the linear root where the parabola
+    # does not reach the strip.
+    b = bounded(m[0, 0] + m[0, 1] * dz_ref)
+    a = 0.5 * m[0, 1] * d2z_ref
+    disc = b * b + 4.0 * a * y_strips
+    reach = disc > 0.0
+    root = jnp.sqrt(jnp.where(reach, disc, 1.0))
+    y0 = y_ref + jnp.where(reach, 2.0 * y_strips / (b + jnp.sign(b) * root), y_strips / b)
 
     def newton(_, y):
         z, dz = profile.z_and_slope(y)
