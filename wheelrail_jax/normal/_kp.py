@@ -106,6 +106,13 @@ class KPNormal(eqx.Module):
 
 
 def _polar_integrals(patch: KPPatch, dtheta: float, dr: float, max_radius: float):
+    """Numerator and denominator of eq. 48 (trapezoidal rule eq. 49) for patches with any
+    leading batch axes `(...)`, and whether the patch reaches the last radius.
+
+    The contacts go into the last axis of one table of strip pairs `(x_L^2(y_k),
+    x_L^2(y_k+1))`, so every polar point of all contacts is one gather of a contiguous
+    row (`interpolate_on_strips` per contact gathers each value separately: 2.2x the
+    time for four contacts on the CPU). The values are those of `interpolate_on_strips`."""
     n_theta = kp_angle_count(dtheta)
     n_r = kp_radius_count(dr, max_radius)
     step = math.pi / n_theta
@@ -114,13 +121,23 @@ def _polar_integrals(patch: KPPatch, dtheta: float, dr: float, max_radius: float
     r = jnp.arange(n_r + 1) * dr
     y = r[None, :] * jnp.cos(theta)[:, None]
     x = r[None, :] * jnp.sin(theta)[:, None]
-    u = interpolate_on_strips(patch.x_lead_sq, y, patch.ds) - x**2
+    batch = patch.x_lead_sq.shape[:-1]
+    values = patch.x_lead_sq.reshape((-1, patch.x_lead_sq.shape[-1])).T  # (m, contacts)
+    m = values.shape[0]
+    t = y / patch.ds + (m - 1) // 2
+    k = jnp.clip(jnp.floor(t), 0, m - 2).astype(jnp.int32)
+    frac = (t - k)[..., None]
+    rows = jnp.concatenate([values[:-1], values[1:]], axis=1)[k]  # (theta, r, 2 contacts)
+    count = values.shape[1]
+    on_grid = ((t >= 0.0) & (t <= m - 1))[..., None]
+    u = jnp.where(on_grid, rows[..., :count] * (1.0 - frac) + rows[..., count:] * frac, -1.0)
+    u = jnp.moveaxis(u - (x**2)[..., None], -1, 0)  # (contacts, theta, r)
     pieces = sqrt_linear_integral(u, dr)
     r_mid = 0.5 * (r[:-1] + r[1:])
-    denominator = jnp.sum(weights * jnp.sum(pieces, axis=1))
-    numerator = jnp.sum(weights * jnp.sum(pieces * r_mid, axis=1))
-    radial_truncation = jnp.any(u[:, -1] > 0.0)
-    return numerator, denominator, radial_truncation
+    denominator = jnp.sum(weights * jnp.sum(pieces, axis=-1), axis=-1)
+    numerator = jnp.sum(weights * jnp.sum(pieces * r_mid, axis=-1), axis=-1)
+    radial_truncation = jnp.any(u[..., -1] > 0.0, axis=-1)
+    return tuple(v.reshape(batch) for v in (numerator, denominator, radial_truncation))
 
 
 def kp_normal_force(
@@ -143,8 +160,9 @@ def kp_normal_force(
       half-width, i.e. the maximum patch half-width).
 
     **Returns:** `KPNormal`; zero force and pressures without contact. Differentiable in the
-    patch (hence in eps, delta, R_Q and the profile positions) and in the material. Batch
-    with `jax.vmap`.
+    patch (hence in eps, delta, R_Q and the profile positions) and in the material. A
+    patch with leading batch axes gives results with those axes (faster than `jax.vmap`
+    on the CPU, `_polar_integrals`).
     """
     dr = patch.ds if dr is None else float(dr)
     half_width = 0.5 * (patch.y.shape[-1] - 1) * patch.ds
@@ -155,7 +173,7 @@ def kp_normal_force(
     stiffness = jnp.pi * material.contact_modulus * patch.delta
     force = jnp.where(contact, stiffness * numerator / safe_den, 0.0)
     p0 = jnp.where(contact, stiffness * patch.x_lead_0 / (2.0 * safe_den), 0.0)
-    ratio = jnp.max(patch.x_lead) / jnp.where(contact, patch.x_lead_0, 1.0)
+    ratio = jnp.max(patch.x_lead, axis=-1) / jnp.where(contact, patch.x_lead_0, 1.0)
     max_pressure = jnp.where(contact, p0 * ratio, 0.0)
     return KPNormal(
         force=force,
@@ -259,13 +277,13 @@ def kp_contacts(
 
     def run(half_width):
         def one(yw, yr, mw, mr, d, radius, e):
-            patch = kp_patch_from_profiles(
+            return kp_patch_from_profiles(
                 wheel, rail, yw, yr, mw, mr, d, radius, e, ds=ds, max_half_width=max_half_width,
                 iterations=iterations, scaling=scaling, window=half_width,
             )
-            return patch, kp_normal_force(patch, material, dtheta=dtheta)
 
-        return jax.vmap(one)(wheel_y, rail_y, wheel_map, rail_map, delta, rolling_radius, eps)
+        patch = jax.vmap(one)(wheel_y, rail_y, wheel_map, rail_map, delta, rolling_radius, eps)
+        return patch, kp_normal_force(patch, material, dtheta=dtheta)
 
     if window is None or window >= max_half_width:
         return run(max_half_width)
