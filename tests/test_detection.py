@@ -329,6 +329,26 @@ def test_poor_guess_falls_back(setup):
     assert bool(jnp.all(find_contacts(geometry, track, state, guess=good).warm_start))
 
 
+def test_contact_point_gradients_in_reverse_mode(setup):
+    """Reverse mode through the implicit derivative of the contact point itself (the
+    penetration is stationary in the unknowns, these are not): d(y_w, A)/d(y, z, yaw) of a
+    tread contact by `jax.grad` against central differences."""
+    geometry, track, _ = setup
+    names = ("y", "z", "yaw")
+    base = jnp.array([0.002, R0 - 0.15e-3, 2e-3])
+    steps = np.array([1e-7, 1e-7, 1e-6])
+
+    def point(q):
+        c = find_contacts(geometry, track, WheelsetState(**dict(zip(names, q))))
+        return jnp.stack([c.wheel_y[0, 0], c.A[0, 0]])
+
+    jac = np.stack([np.asarray(jax.grad(lambda q, k=k: point(q)[k])(base)) for k in range(2)])
+    for j, h in enumerate(steps):
+        e = jnp.zeros(3).at[j].set(h)
+        fd = (np.asarray(point(base + e)) - np.asarray(point(base - e))) / (2 * h)
+        np.testing.assert_allclose(jac[:, j], fd, rtol=1e-4, atol=1e-9 * np.abs(fd).max())
+
+
 @pytest.mark.slow  # three minutes of compilation (jvp and grad of the warm path)
 def test_warm_start_gradients_match_finite_differences(setup):
     """Implicit derivatives through the warm-started path: forward (jvp, the simulation's

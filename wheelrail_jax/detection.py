@@ -298,9 +298,15 @@ def _implicit_solution(x_star, converged, args):
 def _implicit_solution_jvp(primals, tangents):
     x_star, converged, args = primals
     jac = jax.jacfwd(lambda v: _residual(v, *args))(x_star)
+    # The inverse and the mask come from primal values only, so that the rule is linear in
+    # the tangents (reverse mode transposes it); a singular Jacobian gives a zero inverse,
+    # so no non-finite coefficient meets a zero cotangent.
+    eye = jnp.eye(4, dtype=jac.dtype)
+    inverse = jax.vmap(lambda column: _solve4(jac, column), out_axes=1)(eye)
+    usable = converged & jnp.all(jnp.isfinite(inverse))
+    inverse = jnp.where(usable, inverse, 0.0)
     _, residual_tangent = eqx.filter_jvp(lambda a: _residual(x_star, *a), (args,), (tangents[2],))
-    dx = _solve4(jac, residual_tangent)
-    return x_star, -jnp.where(converged & jnp.all(jnp.isfinite(dx)), dx, 0.0)
+    return x_star, -(inverse @ residual_tangent)
 
 
 def _outputs(x_star, converged, zone, geometry, track, side, sign, centre, rotation, spin):
