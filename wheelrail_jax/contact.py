@@ -559,7 +559,11 @@ def solve_vertical_load(model, geometry, track, q0, shift, yaw, load, velocity,
     return sol.value, res, fz, ok
 
 
-_solve_load = eqx.filter_jit(solve_vertical_load)
+# Jitted, and its traced program stored across processes where the compilation cache is on
+# (`compilation`): tracing the loaded solve is most of a second `wheelrail static`.
+from ._stored import stored_jit  # noqa: E402  (beside its one use)
+
+_solve_load = stored_jit(solve_vertical_load)
 
 
 def static_contact(

@@ -249,6 +249,18 @@ def plot_patches(path, solution, geometry, method: str) -> None:
     plt.close(fig)
 
 
+def prefetch_solve(args) -> None:
+    """With `--vertical-load`, start loading the stored program of the last run with the
+    same options (`wheelrail_jax.compilation`, stored programs) while the case is built:
+    deserialising the loaded non-Hertzian solve takes about 2 s, as long as building it."""
+    if args.vertical_load is None:
+        return
+    from .._stored import prefetch
+
+    options = {k: v for k, v in sorted(vars(args).items()) if k != "func"}
+    prefetch("wheelrail_jax.contact.solve_vertical_load", json.dumps(options, default=str))
+
+
 def solve_case(args, geometry, track, model):
     """`static_contact` for the parsed (or batch-row) arguments; compiled once per mode."""
     from ..contact import static_contact
@@ -301,6 +313,7 @@ def run(args) -> int:
     if args.output != "-":
         raise ValueError("--output is for batch mode (--input); use --json for one case")
     _check(args)
+    prefetch_solve(args)
     geometry, track, model = build_case(args)
     solution = solve_case(args, geometry, track, model)
     document = case_document(solution, geometry, track, model, args.method)
