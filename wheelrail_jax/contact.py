@@ -36,6 +36,7 @@ import jax.numpy as jnp
 import optimistix as optx
 
 from ._checks import check_range, is_concrete
+from ._stored import stored_jit
 from .creepage import creepages
 from .detection import ContactPoints, find_contacts
 from .geometry import WheelsetGeometry, WheelsetState, wheelset_rotation
@@ -561,8 +562,6 @@ def solve_vertical_load(model, geometry, track, q0, shift, yaw, load, velocity,
 
 # Jitted, and its traced program stored across processes where the compilation cache is on
 # (`compilation`): tracing the loaded solve is most of a second `wheelrail static`.
-from ._stored import stored_jit  # noqa: E402  (beside its one use)
-
 _solve_load = stored_jit(solve_vertical_load)
 
 
