@@ -21,8 +21,10 @@ unit of the parameter's scale (1, 0.3 and 1 mm) for derivatives that vanish (e.g
 normal force under a prescribed load hardly depends on mu). Patch extents and the
 maximum pressure are maxima over strips and polar nodes, piecewise smooth (jax-notes
 pitfall 5); the KBTNH table is multilinear. The finite-difference steps (1e-6, 1e-6,
-1e-9 m) are far below the strip width (0.4 mm here), so a kink falls inside a step with
-probability of order 1e-5.
+1e-7 m) are far below the strip width (0.4 mm here), so a kink falls inside a step with
+probability of order 1e-3. The shift step is not smaller because the wheelset height
+(0.46 m) is resolved only to its rounding unit, 6e-17 m: with a 1e-9 m step that noise
+alone is 1e-4 of d penetration / d dy (measured: 1.7e-4; 2e-6 at 1e-7 m).
 """
 
 import math
@@ -46,7 +48,7 @@ pytestmark = pytest.mark.slow
 OUTPUTS = ("penetration", "normal_force", "length", "width", "area", "max_pressure", "fx", "fy")
 P0 = np.array([0.55, 0.3, 0.0])
 SCALE = np.array([1.0, 0.3, 1e-3])
-STEP = np.array([1e-6, 1e-6, 1e-9])
+STEP = np.array([1e-6, 1e-6, 1e-7])
 SHIFT, YAW, LOAD = 0.002, 2e-3, 1e4
 
 
@@ -84,9 +86,9 @@ def _central(f, p0):
 
 
 # The load balance holds the normal force near the load: its sensitivities are small (a
-# 1e-9 m shift step moves it by 5e-6 N), and the reported results are those of the Newton
+# 1e-7 m shift step moves it by 5e-4 N), and the reported results are those of the Newton
 # iterate one sub-tolerance step before the solution, so the central differences of N
-# resolve its derivatives only to about 1e-3 (measured: 3e-4 for epsilon, 9e-4 for dy).
+# resolve its derivatives only to about 1e-3 (measured: 3e-4 for epsilon, 4e-5 for dy).
 LOADED_RTOL = np.where(np.array(OUTPUTS) == "normal_force", 1e-3, 1e-4)[:, None]
 
 
