@@ -1,6 +1,7 @@
 """Benchmark: what a simulation's right-hand side sees, one contact evaluation per call.
 
-    python scripts/bench_rhs.py [--wheelsets 1 2 4] [--loop 200] [--repeats 3] [--quick]
+    python scripts/bench_rhs.py [--wheelsets 1 2 4] [--loop 200] [--repeats 5] [--quick]
+                                [--window 0.01]
 
 One `evaluate_contacts` evaluation of 1, 2 and 4 wheelsets inside a compiled
 `lax.fori_loop` of `--loop` calls (no Python dispatch): S1002 split into tread and flange
@@ -19,8 +20,11 @@ Rows:
 - `search cold` / `search warm`: the contact search alone.
 
 Times are microseconds per evaluation (all wheelsets together), the minimum over
-`--repeats` runs of the loop (robust on a shared machine); compilation is timed
-separately. Ratios are against the Hertzian row of the same search mode in the same run.
+`--repeats` rounds in which every row's loop runs once (interleaved: robust on a shared
+machine whose speed changes, and fair to the ratios); compilation is timed separately.
+Ratios are against the Hertzian row of the same search mode in the same run.
+`--window` sets the non-Hertzian rows' strip window (`ContactModel.strip_window`; the
+simulations use 10 mm), default the full +-20 mm grid.
 """
 
 from __future__ import annotations
@@ -103,51 +107,67 @@ def make_loop(kind, model, geometry, track, base, loop: int):
     return run
 
 
-def time_loop(run, repeats: int, loop: int):
+def compile_loop(run):
+    """Compile (and run once) a loop; returns the seconds it took."""
     t0 = time.perf_counter()
     jax.block_until_ready(run())
-    compile_s = time.perf_counter() - t0
-    best = math.inf
+    return time.perf_counter() - t0
+
+
+def time_loops(runs: dict, repeats: int, loop: int) -> dict:
+    """Microseconds per evaluation of each compiled loop: the minimum over `repeats`
+    rounds, every round running every loop once (interleaved, so that a change of the
+    machine's speed affects all rows alike and the ratios stay fair)."""
+    best = {name: math.inf for name in runs}
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(run())
-        best = min(best, time.perf_counter() - t0)
-    return compile_s, best / loop * 1e6
+        for name, run in runs.items():
+            t0 = time.perf_counter()
+            jax.block_until_ready(run())
+            best[name] = min(best[name], time.perf_counter() - t0)
+    return {name: t / loop * 1e6 for name, t in best.items()}
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--wheelsets", type=int, nargs="+", default=[1, 2, 4])
     parser.add_argument("--loop", type=int, default=200)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--quick", action="store_true",
                         help="only Delta s = 0.2 mm, Delta theta = 5 deg for nonhertz")
+    parser.add_argument("--window", type=float, default=None,
+                        help="strip window [m] of the non-Hertzian rows (ContactModel."
+                             "strip_window; default: the full +-20 mm grid)")
     args = parser.parse_args(argv)
     combos = [(2e-4, 5.0)] if args.quick else COMBINATIONS
     warm = accepts_guess(find_contacts)
     warm_pipeline = warm and accepts_guess(wr.evaluate_contacts)
     modes = ["cold"] + (["warm"] if warm_pipeline else [])
     print(f"device: {jax.devices()[0].device_kind} ({jax.default_backend()}); "
-          f"fori_loop of {args.loop} evaluations; us per evaluation (minimum of {args.repeats})")
+          f"fori_loop of {args.loop} evaluations; us per evaluation (minimum of {args.repeats}"
+          f" interleaved rounds); non-Hertzian strip window: "
+          f"{'full grid' if args.window is None else f'{args.window * 1e3:g} mm'}")
     print(f"{'wheelsets':>9} {'row':>24} {'us/eval':>9} {'ratio':>6} {'compile s':>9}")
     for n in args.wheelsets:
         geometry, track, base = setup(n)
-        searches = ["search cold"] + (["search warm"] if warm else [])
-        for kind in searches:
-            c_s, us = time_loop(make_loop(kind, None, geometry, track, base, args.loop),
-                                args.repeats, args.loop)
-            print(f"{n:9d} {kind:>24} {us:9.1f} {'':>6} {c_s:9.2f}", flush=True)
-        hertz_model = wr.ContactModel(method="hertz")
+        rows = {}  # label -> (run, ratio baseline label)
+        for kind in ["search cold"] + (["search warm"] if warm else []):
+            rows[kind] = (make_loop(kind, None, geometry, track, base, args.loop), None)
         for mode in modes:
-            c_s, t_hertz = time_loop(make_loop(mode, hertz_model, geometry, track, base, args.loop),
-                                     args.repeats, args.loop)
-            print(f"{n:9d} {'hertz ' + mode:>24} {t_hertz:9.1f} {1.0:6.2f} {c_s:9.2f}", flush=True)
+            hertz = "hertz " + mode
+            rows[hertz] = (make_loop(mode, wr.ContactModel(method="hertz"), geometry, track,
+                                     base, args.loop), hertz)
             for ds, dth in combos:
-                model = wr.ContactModel(method="nonhertz", ds=ds, dtheta=math.radians(dth))
-                c_s, us = time_loop(make_loop(mode, model, geometry, track, base, args.loop),
-                                    args.repeats, args.loop)
-                label = f"nonhertz {ds * 1e3:.1f}mm/{dth:g}deg {mode}"
-                print(f"{n:9d} {label:>24} {us:9.1f} {us / t_hertz:6.2f} {c_s:9.2f}", flush=True)
+                model = wr.ContactModel(method="nonhertz", ds=ds, dtheta=math.radians(dth),
+                                        strip_window=args.window)
+                rows[f"nonhertz {ds * 1e3:.1f}mm/{dth:g}deg {mode}"] = (
+                    make_loop(mode, model, geometry, track, base, args.loop), hertz)
+        compile_s = {label: compile_loop(run) for label, (run, _) in rows.items()}
+        us = time_loops({label: run for label, (run, _) in rows.items()}, args.repeats,
+                        args.loop)
+        for label, (_, baseline) in rows.items():
+            ratio = f"{us[label] / us[baseline]:6.2f}" if baseline else f"{'':>6}"
+            print(f"{n:9d} {label:>24} {us[label]:9.1f} {ratio} {compile_s[label]:9.2f}",
+                  flush=True)
 
 
 if __name__ == "__main__":

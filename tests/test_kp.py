@@ -247,6 +247,55 @@ def test_without_limiting_strips_the_force_jumps(continuity_functions, variable)
     assert min(jumps) > 1e-4, jumps
 
 
+def _polar_quadrature_numpy(x_lead_sq, ds, dtheta):
+    """Eq. 48-49 written out ray by ray in NumPy: trapezoid weights over
+    theta_i = i pi / N_theta, radii r_j = j ds to the grid's half-width, x_L^2 interpolated
+    linearly on the strips at y = r cos theta and the square root of the linear
+    interpolant of x_L^2 - x^2 integrated exactly on every radial interval."""
+    m = x_lead_sq.size
+    n = (m - 1) // 2
+    n_theta = math.ceil(math.pi / dtheta - 1e-9)
+    radii = np.arange(n + 1) * ds
+    numerator = denominator = 0.0
+    for i in range(n_theta + 1):
+        theta = i * math.pi / n_theta
+        weight = 0.5 if i in (0, n_theta) else 1.0
+        t = radii * math.cos(theta) / ds + n
+        u = np.interp(t, np.arange(m), x_lead_sq) - (radii * math.sin(theta)) ** 2
+        for j in range(n):
+            a, b = u[j], u[j + 1]
+            if a <= 0.0 and b <= 0.0:
+                continue
+            if a > 0.0 and b > 0.0:
+                piece = (2 / 3) * ds * (b**1.5 - a**1.5) / (b - a) if b != a else ds * a**0.5
+            else:
+                piece = (2 / 3) * ds * max(a, b) ** 1.5 / abs(b - a)
+            denominator += weight * piece
+            numerator += weight * piece * (j + 0.5) * ds
+    return numerator / denominator
+
+
+@pytest.mark.parametrize("dtheta_deg", [5.0, 20.0, 25.0])  # N_theta even, odd, odd
+def test_polar_integral_follows_eq49_on_an_asymmetric_patch(dtheta_deg):
+    """The batched, mirrored polar integral (one gather for the rays theta and pi - theta)
+    equals eq. 49 evaluated ray by ray, for even and odd numbers of rays, on a patch that
+    is not symmetric about x_c (g_und with a cubic term)."""
+    from wheelrail_jax.patch._kp import kp_patch
+    from wheelrail_jax.patch._strips import strip_grid
+
+    ds, delta = 2e-4, 4e-5
+    y = strip_grid(ds, 0.01)
+    g_und = 2.0 * y**2 + 150.0 * y**3
+    patch = kp_patch(y, g_und, delta, R0, 0.55, ds=ds)
+    sides = sorted([float(-patch.y_lower), float(patch.y_upper)])
+    assert sides[0] < 0.8 * sides[1]  # asymmetric
+    dtheta = math.radians(dtheta_deg)
+    force = kp_normal_force(patch, MATERIAL, dtheta=dtheta).force
+    ratio = _polar_quadrature_numpy(np.asarray(patch.x_lead_sq), ds, dtheta)
+    expected = math.pi * float(MATERIAL.contact_modulus) * delta * ratio
+    assert float(force) == pytest.approx(expected, rel=1e-12)
+
+
 def test_convergence_in_dtheta():
     """Fixed penetration: N over dtheta in {10, 5, 2.5} deg spreads by less than 0.2 %."""
     forces = []

@@ -49,7 +49,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .profiles import Profile, table_interval
+from .profiles import Profile, bucket_rows, cubic_pieces, table_interval
 from ._checks import is_concrete
 
 __all__ = [
@@ -210,47 +210,45 @@ class StackedSplines(eqx.Module):
     zone (half the kernels of a two-zone search on the CPU).
 
     **Fields** (leading axis: profiles; under `vmap` one profile's arrays):
-    `knots` (n, K) [m] (padding beyond `y_max`), `coef` (n, 4, K - 1) (the spline's
-    piecewise-cubic coefficients, highest power first), `y_min`, `y_max` (n,) [m], `last`
-    (n,) int, the index of each profile's last real interval, and the interval tables of
-    `Profile.interval`: `interval_start` (n, buckets), `interval_step` (n,) [m] and the
-    static `interval_span` (the largest of the profiles').
+    `rows` (n, K - 1, 5), the spline intervals as `profiles.coefficient_rows` (padding
+    beyond `y_max`), `y_min`, `y_max` (n,) [m], `last` (n,) int, the index of each
+    profile's last real interval, and the interval tables of `Profile.interval`:
+    `buckets` (n, buckets, 1 + span) (`profiles.bucket_rows`) and `interval_step` (n,) [m].
     """
 
-    knots: jax.Array
-    coef: jax.Array
+    rows: jax.Array
     y_min: jax.Array
     y_max: jax.Array
     last: jax.Array
-    interval_start: jax.Array
+    buckets: jax.Array
     interval_step: jax.Array
-    interval_span: int = eqx.field(static=True)
 
     @classmethod
     def stack(cls, profiles) -> "StackedSplines":
         """Stack `profiles` (a sequence of `Profile`); differentiable in their splines."""
-        size = max(p.spline.x.shape[0] for p in profiles)
-        buckets = max(len(p.interval_start) for p in profiles)
+        size = max(p.spline.x.shape[0] for p in profiles) - 1
+        count = max(len(p.interval_start) for p in profiles)
+        span = max(p.interval_span for p in profiles)
 
         def padded(p):
-            n = p.spline.x.shape[0]
-            # Padding knots lie beyond y_max, where no clipped argument reaches them.
-            extra = p.y_max + 1.0 + jnp.arange(size - n, dtype=float)
+            rows = p.coefficient_rows()
+            # Padding intervals start beyond y_max, where no clipped argument reaches them.
+            extra = jnp.zeros((size - rows.shape[0], 5)).at[:, 0].set(
+                p.y_max + 1.0 + jnp.arange(size - rows.shape[0], dtype=float))
             # Padding buckets repeat the last one, which y_max can reach.
-            start = np.full(buckets, p.interval_start[-1], np.int32)
+            start = np.full(count, p.interval_start[-1], np.int64)
             start[:len(p.interval_start)] = p.interval_start
-            return (jnp.concatenate([p.spline.x, extra]),
-                    jnp.pad(p.spline.c, ((0, 0), (0, size - n))), start)
+            return (jnp.concatenate([rows, extra]),
+                    bucket_rows(p.spline.x, start, span))
 
-        knots, coef, start = zip(*(padded(p) for p in profiles))
+        rows, buckets = zip(*(padded(p) for p in profiles))
         return cls(
-            knots=jnp.stack(knots), coef=jnp.stack(coef),
+            rows=jnp.stack(rows),
             y_min=jnp.asarray([p.y_min for p in profiles]),
             y_max=jnp.asarray([p.y_max for p in profiles]),
             last=jnp.asarray([p.spline.x.shape[0] - 2 for p in profiles]),
-            interval_start=jnp.asarray(np.stack(start)),
+            buckets=jnp.stack(buckets),
             interval_step=jnp.asarray([p.interval_step for p in profiles]),
-            interval_span=max(p.interval_span for p in profiles),
         )
 
     def contains(self, y):
@@ -259,8 +257,12 @@ class StackedSplines(eqx.Module):
 
     def interval(self, y_clipped):
         """`Profile.interval` for one profile's arrays."""
-        return table_interval(self.knots, self.interval_start, self.y_min, self.interval_step,
-                              self.interval_span, y_clipped, self.last)
+        return table_interval(self.buckets, self.y_min, self.interval_step, y_clipped,
+                              self.last)
+
+    def coefficient_rows(self):
+        """`Profile.coefficient_rows` for one profile's arrays."""
+        return self.rows
 
 
 def profile_values(profile, y):
@@ -272,15 +274,9 @@ def profile_values(profile, y):
     compiled graph small. `profile`: a `Profile` or one profile of `StackedSplines` (inside
     a `vmap`).
     """
-    if isinstance(profile, Profile):
-        knots, coef = profile.spline.x, profile.spline.c
-    else:
-        knots, coef = profile.knots, profile.coef
     y = jnp.asarray(y, dtype=float)
     yc = jnp.clip(y, profile.y_min, profile.y_max)
-    i = profile.interval(yc)
-    t = yc - knots[i]
-    c3, c2, c1, c0 = coef[0, i], coef[1, i], coef[2, i], coef[3, i]
+    t, c3, c2, c1, c0 = cubic_pieces(profile.coefficient_rows(), profile.interval(yc), yc)
     z_c = ((c3 * t + c2) * t + c1) * t + c0
     dz = (3.0 * c3 * t + 2.0 * c2) * t + c1
     d2z = 6.0 * c3 * t + 2.0 * c2

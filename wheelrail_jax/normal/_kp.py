@@ -112,26 +112,37 @@ def _polar_integrals(patch: KPPatch, dtheta: float, dr: float, max_radius: float
     The contacts go into the last axis of one table of strip pairs `(x_L^2(y_k),
     x_L^2(y_k+1))`, so every polar point of all contacts is one gather of a contiguous
     row (`interpolate_on_strips` per contact gathers each value separately: 2.2x the
-    time for four contacts on the CPU). The values are those of `interpolate_on_strips`."""
+    time for four contacts on the CPU). The same rows hold the mirrored strips, so one
+    gather serves the rays theta and pi - theta (y -> -y; 0.8x the time). The values are
+    those of `interpolate_on_strips`."""
     n_theta = kp_angle_count(dtheta)
     n_r = kp_radius_count(dr, max_radius)
     step = math.pi / n_theta
-    theta = jnp.arange(n_theta + 1) * step
+    half = n_theta // 2 + 1  # rays 0 ... pi/2; the others are their mirror images
+    theta = jnp.arange(half) * step
     weights = jnp.full((n_theta + 1,), step).at[0].set(0.5 * step).at[-1].set(0.5 * step)
     r = jnp.arange(n_r + 1) * dr
     y = r[None, :] * jnp.cos(theta)[:, None]
-    x = r[None, :] * jnp.sin(theta)[:, None]
+    x_sq = ((r[None, :] * jnp.sin(theta)[:, None]) ** 2)[..., None]
     batch = patch.x_lead_sq.shape[:-1]
     values = patch.x_lead_sq.reshape((-1, patch.x_lead_sq.shape[-1])).T  # (m, contacts)
-    m = values.shape[0]
+    m, count = values.shape
     t = y / patch.ds + (m - 1) // 2
     k = jnp.clip(jnp.floor(t), 0, m - 2).astype(jnp.int32)
     frac = (t - k)[..., None]
-    rows = jnp.concatenate([values[:-1], values[1:]], axis=1)[k]  # (theta, r, 2 contacts)
-    count = values.shape[1]
+    mirrored = values[::-1]
+    table = jnp.concatenate([values[:-1], values[1:], mirrored[:-1], mirrored[1:]], axis=1)
+    rows = table[k]  # (half rays, r, 4 contacts)
     on_grid = ((t >= 0.0) & (t <= m - 1))[..., None]
-    u = jnp.where(on_grid, rows[..., :count] * (1.0 - frac) + rows[..., count:] * frac, -1.0)
-    u = jnp.moveaxis(u - (x**2)[..., None], -1, 0)  # (contacts, theta, r)
+
+    def interpolated(first):
+        low, high = rows[..., first:first + count], rows[..., first + count:first + 2 * count]
+        return jnp.where(on_grid, low * (1.0 - frac) + high * frac, -1.0) - x_sq
+
+    direct, mirror = interpolated(0), interpolated(2 * count)
+    # rays pi/2 < theta <= pi in order; theta = pi/2 (even n_theta) is its own mirror
+    mirror = mirror[-2::-1] if n_theta % 2 == 0 else mirror[::-1]
+    u = jnp.moveaxis(jnp.concatenate([direct, mirror], axis=0), -1, 0)  # (contacts, theta, r)
     pieces = sqrt_linear_integral(u, dr)
     r_mid = 0.5 * (r[:-1] + r[1:])
     denominator = jnp.sum(weights * jnp.sum(pieces, axis=-1), axis=-1)

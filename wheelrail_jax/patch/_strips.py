@@ -50,12 +50,14 @@ __all__ = [
     "limiting_strips",
 ]
 
-# Newton iterations for eq. 25/29 from the osculating-parabola start; tests/test_strips.py
-# checks the result to 1e-10 m on circles inclined by up to 1.1 rad (flange contact) over
-# +-15 mm (two iterations reach 2e-15 m there). On S1002 / UIC60 the four iterations agree
-# with twelve to 1e-18 m on tread strips and to 8e-9 m on flange strips 12 mm from Q,
-# where g_und is millimetres; the linearised start needed six (2026-12-18).
-DEFAULT_NEWTON_ITERATIONS = 4
+# Newton iterations (profile evaluations) for eq. 25/29 from the osculating-parabola start,
+# the last one applied to z along its tangent; tests/test_strips.py checks the result to
+# 1e-10 m on circles inclined by up to 1.1 rad (flange contact) over +-15 mm. On S1002 on
+# UIC50 1:20 and UIC60 1:40 (tread and flange zones, shifts 0-7.5 mm, 50 um below rigid
+# contact) three agree with twelve to 6e-18 m where g_und < 0.1 mm, to 6e-7 m where it is
+# below 1 mm and to 8e-6 m on the far strips where it is millimetres; static results are unchanged to 4e-12 relative
+# (2026-12-18: five evaluations before, 2.5x the time of the strips).
+DEFAULT_NEWTON_ITERATIONS = 3
 
 
 def strip_count(ds: float, max_half_width: float) -> int:
@@ -111,7 +113,8 @@ def solve_profile_strips(profile: Profile, y_ref, patch_map, y_strips, iteration
     - `y_ref`: profile coordinate [m] of its contact point (Q for the wheel, P for the rail).
     - `patch_map`: 2x2 map M of the module docstring.
     - `y_strips`: strip coordinates y_i [m], shape `(n,)`.
-    - `iterations`: number of Newton iterations (static).
+    - `iterations`: number of Newton iterations (static, >= 1), each one profile
+      evaluation.
 
     **Returns:** `(y_profile, g)`: the profile coordinate of each strip point [m] and its
     ordinate g relative to the body's reference point [m], shapes `(n,)`.
@@ -133,14 +136,18 @@ def solve_profile_strips(profile: Profile, y_ref, patch_map, y_strips, iteration
     root = jnp.sqrt(jnp.where(reach, disc, 1.0))
     y0 = y_ref + jnp.where(reach, 2.0 * y_strips / (b + jnp.sign(b) * root), y_strips / b)
 
-    def newton(_, y):
+    def residual(y):
         z, dz = profile.z_and_slope(y)
         lateral = m[0, 0] * (y - y_ref) + m[0, 1] * (z - z_ref)
-        return y - (lateral - y_strips) / bounded(m[0, 0] + m[0, 1] * dz)
+        return z, -(lateral - y_strips) / bounded(m[0, 0] + m[0, 1] * dz), dz
 
-    y = jax.lax.fori_loop(0, iterations, newton, y0)
-    g = m[1, 0] * (y - y_ref) + m[1, 1] * (profile.z_and_slope(y)[0] - z_ref)
-    return y, g
+    y = jax.lax.fori_loop(0, iterations - 1, lambda _, y: y + residual(y)[1], y0)
+    # The last Newton step moves z along its tangent instead of evaluating the profile
+    # again: the difference is of the order of the step squared (below 1e-16 m on patch
+    # strips once the previous steps have converged).
+    z, step, dz = residual(y)
+    g = m[1, 0] * (y + step - y_ref) + m[1, 1] * (z + dz * step - z_ref)
+    return y + step, g
 
 
 def undeformed_distance(
@@ -205,11 +212,13 @@ class LimitingStrips(eqx.Module):
 def _one_side(h, y, ds, limiting: bool):
     """Extent on one side of y = 0; `h`, `y` run outwards from the centre strip (index 0)."""
     positive = h > 0.0
-    inside = jnp.cumprod(positive.astype(jnp.int32)).astype(bool)
-    count = jnp.sum(inside)
+    size = h.shape[0]
+    # the run of positive strips from the centre: up to the first one that is not
+    count = jnp.where(jnp.all(positive), size, jnp.argmin(positive))
+    inside = jnp.arange(size) < count
     last = jnp.maximum(count - 1, 0)
-    truncated = count == h.shape[0]
-    first_out = jnp.minimum(last + 1, h.shape[0] - 1)
+    truncated = count == size
+    first_out = jnp.minimum(last + 1, size - 1)
     h_last = h[last]
     h_out = h[first_out]
     # Limiting point: linear interpolation of g_und = eps delta between the last strip in
@@ -222,8 +231,9 @@ def _one_side(h, y, ds, limiting: bool):
     edge = jnp.where(count > 0, edge, 0.0)
     if limiting:
         # Outside the patch, the running minimum outwards keeps the interpolant non-positive
-        # beyond the limiting point and changes continuously when a strip enters or leaves.
-        continued = jnp.where(inside, h, jax.lax.cummin(h))
+        # beyond the limiting point and changes continuously when a strip enters or leaves
+        # (an associative scan: XLA:CPU lowers lax.cummin to a quadratic reduce-window).
+        continued = jnp.where(inside, h, jax.lax.associative_scan(jnp.minimum, h))
     else:
         continued = jnp.where(inside, h, _CUT_OFF)
     return inside, continued, edge, truncated & (count > 0)
@@ -250,14 +260,16 @@ def limiting_strips(y_strips, interpenetration, ds: float, limiting: bool = True
     **Returns:** `LimitingStrips`. No contact (h(0) <= 0): no strip inside, edges 0.
     """
     n = (y_strips.shape[0] - 1) // 2
-    right = _one_side(interpenetration[n:], y_strips[n:], ds, limiting)
-    left = _one_side(interpenetration[n::-1], y_strips[n::-1], ds, limiting)
-    inside = jnp.concatenate([left[0][:0:-1], right[0]])
-    continued = jnp.concatenate([left[1][:0:-1], right[1]])
+    # both sides, outwards from the centre strip, in one vectorised evaluation
+    sides = jnp.stack([interpenetration[n:], interpenetration[n::-1]])
+    grids = jnp.stack([y_strips[n:], y_strips[n::-1]])
+    inside, continued, edge, truncated = jax.vmap(
+        lambda h, y: _one_side(h, y, ds, limiting))(sides, grids)
+    join = lambda v: jnp.concatenate([v[1, :0:-1], v[0]])  # noqa: E731
     return LimitingStrips(
-        inside=inside,
-        interpenetration=continued,
-        y_lower=left[2],
-        y_upper=right[2],
-        truncated=left[3] | right[3],
+        inside=join(inside),
+        interpenetration=join(continued),
+        y_lower=edge[1],
+        y_upper=edge[0],
+        truncated=truncated[0] | truncated[1],
     )

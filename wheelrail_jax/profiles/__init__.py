@@ -2,7 +2,15 @@
 
 from ._io import read_profile, write_profile_csv
 from ._library import cant_profile, plot_profiles, rail_profile, wheel_profile
-from ._profile import Profile, ProfileError, ProfileKind, table_interval
+from ._profile import (
+    Profile,
+    ProfileError,
+    ProfileKind,
+    bucket_rows,
+    coefficient_rows,
+    cubic_pieces,
+    table_interval,
+)
 from ._rails import (
     UIC50_HEAD,
     UIC60_HEAD,
@@ -33,6 +41,9 @@ __all__ = [
     "s1002_height",
     "s1002_points",
     "split_tread_flange",
+    "bucket_rows",
+    "coefficient_rows",
+    "cubic_pieces",
     "table_interval",
     "tread_flange_split",
     "uic50",

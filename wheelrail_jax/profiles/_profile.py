@@ -114,10 +114,16 @@ class Profile(eqx.Module):
         most `interval_span` comparisons with the following knots. No search loop: on the
         CPU a binary search is a loop of small kernels, and the contact search and the
         strip solver look up an interval at every Newton step."""
-        x = self.spline.x
-        return table_interval(x, jnp.asarray(self.interval_start), self.y_min,
-                               self.interval_step, self.interval_span, y_clipped,
-                               x.shape[0] - 2)
+        return table_interval(self.bucket_rows(), self.y_min, self.interval_step, y_clipped,
+                              self.spline.x.shape[0] - 2)
+
+    def bucket_rows(self):
+        """The bucket table of `interval` as rows (`bucket_rows`)."""
+        return bucket_rows(self.spline.x, self.interval_start, self.interval_span)
+
+    def coefficient_rows(self):
+        """The spline's intervals as rows `[x_i, c3, c2, c1, c0]` (`coefficient_rows`)."""
+        return coefficient_rows(self.spline.x, self.spline.c)
 
     @property
     def knots(self) -> tuple[np.ndarray, np.ndarray]:
@@ -160,12 +166,10 @@ class Profile(eqx.Module):
     def z_and_slope(self, y):
         """`(z(y), dz/dy(y))` with one interval lookup (`interval`) for both (the hot loop
         of the strip solver); equal to `z` and `dz` to round-off."""
-        x, c = self.spline.x, self.spline.c
         yc = self._clip(y)
-        i = self.interval(yc)
-        t = yc - x[i]
-        value = ((c[0, i] * t + c[1, i]) * t + c[2, i]) * t + c[3, i]
-        slope = (3.0 * c[0, i] * t + 2.0 * c[1, i]) * t + c[2, i]
+        t, c3, c2, c1, c0 = cubic_pieces(self.coefficient_rows(), self.interval(yc), yc)
+        value = ((c3 * t + c2) * t + c1) * t + c0
+        slope = (3.0 * c3 * t + 2.0 * c2) * t + c1
         return value + slope * (y - yc), slope
 
     def d2z(self, y):
@@ -212,13 +216,39 @@ def _interval_table(knots: np.ndarray):
     return tuple(int(v) for v in start), step, max(count, 1)
 
 
-def table_interval(knots, start_table, y_min, step, span: int, y_clipped, last):
-    """`Profile.interval` on arrays (also for `geometry.StackedSplines`): `knots` (K,),
-    `start_table` (buckets,) int, `y_min` and `step` [m] of the buckets, `span` (static)
-    comparisons, `last` the index of the last real interval."""
+def bucket_rows(knots, interval_start, span: int):
+    """Rows `[start, x_start+1, ..., x_start+span]` of the interval table (`Profile.interval`):
+    the interval at each bucket's left edge (as a float, exact) and the knots that may
+    follow it within the bucket, so that a lookup gathers one contiguous row (separate
+    gathers of the start and of each knot cost 1.7x the time on the CPU). `knots` (K,)
+    [m], `interval_start` (buckets,) int (static), `span` (static); shape
+    `(buckets, 1 + span)`."""
+    start = np.asarray(interval_start, dtype=np.int64)
+    following = np.minimum(start[:, None] + np.arange(1, span + 1), knots.shape[-1] - 1)
+    return jnp.concatenate([jnp.asarray(start, dtype=knots.dtype)[:, None], knots[following]],
+                           axis=1)
+
+
+def coefficient_rows(knots, coef):
+    """The spline's intervals as rows `[x_i, c3, c2, c1, c0]` (highest power first),
+    shape `(K - 1, 5)`, from the knots (K,) and interpax's coefficients (4, K - 1): one
+    contiguous row per evaluation (`cubic_pieces`)."""
+    return jnp.concatenate([knots[:-1, None], coef.T], axis=1)
+
+
+def cubic_pieces(rows, i, y_clipped):
+    """`(t, c3, c2, c1, c0)` of the spline interval `i` at `y_clipped`, t = y - x_i [m],
+    from `coefficient_rows` (one row gather)."""
+    row = rows[i]
+    return (y_clipped - row[..., 0],) + tuple(row[..., k] for k in range(1, 5))
+
+
+def table_interval(bucket_table, y_min, step, y_clipped, last):
+    """`Profile.interval` on arrays (also for `geometry.StackedSplines`): `bucket_table`
+    from `bucket_rows`, `y_min` and `step` [m] of the buckets, `last` the index of the
+    last real interval."""
     bucket = jnp.clip(jnp.floor((y_clipped - y_min) / step).astype(jnp.int32), 0,
-                      start_table.shape[0] - 1)
-    start = start_table[bucket]
-    following = jnp.minimum(start[..., None] + jnp.arange(1, span + 1), knots.shape[-1] - 1)
-    passed = jnp.sum(knots[following] <= y_clipped[..., None], axis=-1)
-    return jnp.clip(start + passed, 0, last)
+                      bucket_table.shape[0] - 1)
+    row = bucket_table[bucket]
+    passed = jnp.sum(row[..., 1:] <= y_clipped[..., None], axis=-1)
+    return jnp.clip(row[..., 0].astype(jnp.int32) + passed, 0, last)
