@@ -47,7 +47,8 @@ above (`wheelrail_jax._stored`):
   like the compiled programs beside them they are code, so the folder must be the user's
   own. Deleting it is always safe. Measured (2-core CPU, `wheelrail static --rail uic60
   --shift 0.002 --vertical-load 10000 --method nonhertz --ds 2e-4`): second process
-  18 s without stored programs, 5.6 s with (2026-12-18, beside other work).
+  18 s without stored programs, 5.6 s with (2026-12-18, beside other work), 3.8-4.0 s
+  after the strip and spline changes of the same day.
 """
 
 from __future__ import annotations
