@@ -49,7 +49,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .profiles import Profile, bucket_rows, cubic_pieces, table_interval
+from .profiles import Profile, bucket_rows, cubic_values, table_interval
 from ._checks import is_concrete
 
 __all__ = [
@@ -276,10 +276,7 @@ def profile_values(profile, y):
     """
     y = jnp.asarray(y, dtype=float)
     yc = jnp.clip(y, profile.y_min, profile.y_max)
-    t, c3, c2, c1, c0 = cubic_pieces(profile.coefficient_rows(), profile.interval(yc), yc)
-    z_c = ((c3 * t + c2) * t + c1) * t + c0
-    dz = (3.0 * c3 * t + 2.0 * c2) * t + c1
-    d2z = 6.0 * c3 * t + 2.0 * c2
+    z_c, dz, d2z = cubic_values(profile.coefficient_rows(), profile.interval(yc), yc)
     inside = (y >= profile.y_min) & (y <= profile.y_max)
     return z_c + dz * (y - yc), dz, jnp.where(inside, d2z, 0.0)
 

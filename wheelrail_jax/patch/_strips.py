@@ -55,8 +55,8 @@ __all__ = [
 # 1e-10 m on circles inclined by up to 1.1 rad (flange contact) over +-15 mm. On S1002 on
 # UIC50 1:20 and UIC60 1:40 (tread and flange zones, shifts 0-7.5 mm, 50 um below rigid
 # contact) three agree with twelve to 6e-18 m where g_und < 0.1 mm, to 6e-7 m where it is
-# below 1 mm and to 8e-6 m on the far strips where it is millimetres; static results are unchanged to 4e-12 relative
-# (2026-12-18: five evaluations before, 2.5x the time of the strips).
+# below 1 mm and to 8e-6 m on the far strips where it is millimetres; static results are
+# unchanged to 4e-12 relative (2026-12-18: five evaluations before, 2.5x the strips' time).
 DEFAULT_NEWTON_ITERATIONS = 3
 
 
@@ -136,16 +136,16 @@ def solve_profile_strips(profile: Profile, y_ref, patch_map, y_strips, iteration
     root = jnp.sqrt(jnp.where(reach, disc, 1.0))
     y0 = y_ref + jnp.where(reach, 2.0 * y_strips / (b + jnp.sign(b) * root), y_strips / b)
 
-    def residual(y):
+    def newton_step(y):
         z, dz = profile.z_and_slope(y)
         lateral = m[0, 0] * (y - y_ref) + m[0, 1] * (z - z_ref)
         return z, -(lateral - y_strips) / bounded(m[0, 0] + m[0, 1] * dz), dz
 
-    y = jax.lax.fori_loop(0, iterations - 1, lambda _, y: y + residual(y)[1], y0)
+    y = jax.lax.fori_loop(0, iterations - 1, lambda _, y: y + newton_step(y)[1], y0)
     # The last Newton step moves z along its tangent instead of evaluating the profile
     # again: the difference is of the order of the step squared (below 1e-16 m on patch
     # strips once the previous steps have converged).
-    z, step, dz = residual(y)
+    z, step, dz = newton_step(y)
     g = m[1, 0] * (y + step - y_ref) + m[1, 1] * (z + dz * step - z_ref)
     return y + step, g
 

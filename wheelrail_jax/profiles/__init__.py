@@ -8,7 +8,7 @@ from ._profile import (
     ProfileKind,
     bucket_rows,
     coefficient_rows,
-    cubic_pieces,
+    cubic_values,
     table_interval,
 )
 from ._rails import (
@@ -43,7 +43,7 @@ __all__ = [
     "split_tread_flange",
     "bucket_rows",
     "coefficient_rows",
-    "cubic_pieces",
+    "cubic_values",
     "table_interval",
     "tread_flange_split",
     "uic50",

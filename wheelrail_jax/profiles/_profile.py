@@ -138,14 +138,12 @@ class Profile(eqx.Module):
         y = np.asarray(y, dtype=np.float64)
         yc = np.clip(y, self.y_min, self.y_max)
         i = np.clip(np.searchsorted(x, yc) - 1, 0, x.size - 2)
-        t = yc - x[i]
-        value = ((c[0, i] * t + c[1, i]) * t + c[2, i]) * t + c[3, i]
-        slope = (3.0 * c[0, i] * t + 2.0 * c[1, i]) * t + c[2, i]
+        value, slope, curvature = cubic_values(np.concatenate([x[:-1, None], c.T], axis=1), i, yc)
         if nu == 0:
             return value + slope * (y - yc)
         if nu == 1:
             return slope
-        return np.where(y == yc, 6.0 * c[0, i] * t + 2.0 * c[1, i], 0.0)
+        return np.where(y == yc, curvature, 0.0)
 
     def z_numpy(self, y) -> np.ndarray:
         """z(y) [m] evaluated with NumPy (no tracing), for setup code."""
@@ -167,9 +165,7 @@ class Profile(eqx.Module):
         """`(z(y), dz/dy(y))` with one interval lookup (`interval`) for both (the hot loop
         of the strip solver); equal to `z` and `dz` to round-off."""
         yc = self._clip(y)
-        t, c3, c2, c1, c0 = cubic_pieces(self.coefficient_rows(), self.interval(yc), yc)
-        value = ((c3 * t + c2) * t + c1) * t + c0
-        slope = (3.0 * c3 * t + 2.0 * c2) * t + c1
+        value, slope, _ = cubic_values(self.coefficient_rows(), self.interval(yc), yc)
         return value + slope * (y - yc), slope
 
     def d2z(self, y):
@@ -232,15 +228,19 @@ def bucket_rows(knots, interval_start, span: int):
 def coefficient_rows(knots, coef):
     """The spline's intervals as rows `[x_i, c3, c2, c1, c0]` (highest power first),
     shape `(K - 1, 5)`, from the knots (K,) and interpax's coefficients (4, K - 1): one
-    contiguous row per evaluation (`cubic_pieces`)."""
+    contiguous row per evaluation (`cubic_values`)."""
     return jnp.concatenate([knots[:-1, None], coef.T], axis=1)
 
 
-def cubic_pieces(rows, i, y_clipped):
-    """`(t, c3, c2, c1, c0)` of the spline interval `i` at `y_clipped`, t = y - x_i [m],
-    from `coefficient_rows` (one row gather)."""
+def cubic_values(rows, i, y_clipped):
+    """`(z, z', z'')` [m, -, 1/m] of the spline interval `i` at `y_clipped`, from
+    `coefficient_rows` (one row gather; NumPy arrays give NumPy results); the callers
+    continue z linearly beyond the ends."""
     row = rows[i]
-    return (y_clipped - row[..., 0],) + tuple(row[..., k] for k in range(1, 5))
+    t = y_clipped - row[..., 0]
+    c3, c2, c1, c0 = (row[..., k] for k in range(1, 5))
+    return (((c3 * t + c2) * t + c1) * t + c0, (3.0 * c3 * t + 2.0 * c2) * t + c1,
+            6.0 * c3 * t + 2.0 * c2)
 
 
 def table_interval(bucket_table, y_min, step, y_clipped, last):
