@@ -50,8 +50,7 @@ from wheelrail_jax.tables import (
     shape_solver,
     table_grid,
 )
-from wheelrail_jax.tangential._kbtnh import kbtnh_lookup
-from wheelrail_jax.tangential._sdec import sdec_grid, sdec_semi_axes, sdec_shape
+from wheelrail_jax.tangential import kbtnh_lookup, sdec_grid, sdec_semi_axes, sdec_shape
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data" / "contact-reference" / "sdec_exact_public.json"

@@ -20,9 +20,13 @@ Hertzian path is re-timed next to every non-Hertzian one. Case: S1002 on UIC60 1
 Columns: `full` evaluates every contact on the full +-20 mm strip grid (per-contact
 `kp_patch_from_profiles` + `kp_normal_force`, as before issue 12); `window` uses
 `normal.kp_contacts` (strips and polar radii on a +-`DEFAULT_WINDOW` window, the batch
-recomputed on the full grid only if a patch reaches the window); `ratio` is window over
-Hertzian. Per batch, the search alone is timed cold (coarse scan) and warm-started from
-the solution of a state 1 um away (`find_contacts(..., guess=...)`).
+recomputed on the full grid only if a patch reaches the window); `strips` is `window` with
+the KP force by the strip quadrature (`quadrature="strips"`, no Delta theta); `ratio` is
+window over Hertzian. These include the cold search; `normal` and `strips n` are the
+normal paths of `window` and `strips` alone (strips, patch, force, SDEC on the searched
+contacts), `hertz n` the Hertz ellipse and force alone. Per batch, the search alone is
+timed cold (coarse scan) and warm-started from the solution of a state 1 um away
+(`find_contacts(..., guess=...)`).
 """
 
 from __future__ import annotations
@@ -38,13 +42,14 @@ import wheelrail_jax  # noqa: F401
 from wheelrail_jax.detection import find_contacts
 from wheelrail_jax.geometry import WheelsetGeometry, WheelsetState
 from wheelrail_jax.materials import Material
-from wheelrail_jax.normal._kp import DEFAULT_WINDOW, kp_contacts, kp_normal_force
-from wheelrail_jax.patch._hertz import hertz_ellipse_from_penetration
-from wheelrail_jax.patch._kp import kp_patch_from_profiles
-from wheelrail_jax.patch._sdec import sdec_parameters
-from wheelrail_jax.patch._strips import profile_to_patch_map
-from wheelrail_jax.profiles._library import rail_profile, wheel_profile
-from wheelrail_jax.profiles._split import split_tread_flange
+from wheelrail_jax.normal import DEFAULT_WINDOW, kp_contacts, kp_normal_force
+from wheelrail_jax.patch import (
+    hertz_ellipse_from_penetration,
+    kp_patch_from_profiles,
+    profile_to_patch_map,
+    sdec_parameters,
+)
+from wheelrail_jax.profiles import rail_profile, split_tread_flange, wheel_profile
 from wheelrail_jax.rigid import rigid_contact
 from wheelrail_jax.track import tangent_track
 
@@ -84,7 +89,7 @@ def nonhertz_normal(geometry, track, c, ds, dtheta, scaling="constant"):
     return outputs
 
 
-def nonhertz_window(geometry, track, c, ds, dtheta, scaling="constant"):
+def nonhertz_window(geometry, track, c, ds, dtheta, scaling="constant", quadrature="polar"):
     delta = jnp.where(c.in_contact, c.penetration, 0.0)
     wmap = profile_to_patch_map(c.frame, c.wheel_axes)
     rmap = profile_to_patch_map(c.frame, c.rail_axes)
@@ -95,7 +100,8 @@ def nonhertz_window(geometry, track, c, ds, dtheta, scaling="constant"):
         flat = [a.reshape((-1,) + a.shape[len(delta.shape) - 1:]) for a in args]
         patch, normal = kp_contacts(zone, track.rail, *flat, material=MATERIAL, ds=ds,
                                     max_half_width=0.02, dtheta=math.radians(dtheta),
-                                    scaling=scaling, window=DEFAULT_WINDOW)
+                                    scaling=scaling, window=DEFAULT_WINDOW,
+                                    quadrature=quadrature)
         sdec = sdec_parameters(patch)
         outputs.append((normal.force, sdec.a, sdec.b))
     return outputs
@@ -156,7 +162,8 @@ def main(argv=None):
     print(f"device: {jax.devices()[0].device_kind} ({jax.default_backend()})")
     print("batch = wheelset states; contacts = 4 x batch; times in us per contact (minimum)")
     header = f"{'contacts':>8} {'ds mm':>6} {'dth deg':>7} {'full us':>9} {'window us':>9} " \
-             f"{'hertz us':>9} {'ratio':>6} {'compile s':>9}"
+             f"{'strips us':>9} {'hertz us':>9} {'ratio':>6} {'normal us':>9} " \
+             f"{'strips n':>9} {'hertz n':>9} {'compile s':>9}"
     print(header)
     for batch in args.batches:
         shift = jnp.linspace(0.0, 4e-3, batch)
@@ -168,22 +175,32 @@ def main(argv=None):
               f"{times['warm'] / contacts * 1e6:.2f} us per contact"
               + ("" if warm_used else " (warm start fell back)"), flush=True)
         find = jax.jit(lambda s: search(geometry, track, s))
-        hertz = chain(find, jax.jit(hertz_normal))
+        hertz_stage = jax.jit(hertz_normal)
+        hertz = chain(find, hertz_stage)
         compile_time(hertz, state)
+        contacts_found = find(state)
         for ds, dth, scaling in combos:
             kp = jax.jit(lambda c, ds=ds, dth=dth, sc=scaling:
                          nonhertz_normal(geometry, track, c, ds, dth, sc))
             kpw = jax.jit(lambda c, ds=ds, dth=dth, sc=scaling:
                           nonhertz_window(geometry, track, c, ds, dth, sc))
-            fun, funw = chain(find, kp), chain(find, kpw)
+            kps = jax.jit(lambda c, ds=ds, dth=dth, sc=scaling:
+                          nonhertz_window(geometry, track, c, ds, dth, sc, "strips"))
+            fun, funw, funs = chain(find, kp), chain(find, kpw), chain(find, kps)
             compile_time(fun, state)
             compile_s = compile_time(funw, state)
+            compile_time(funs, state)
             t_kp, t_hertz = interleaved(fun, hertz, state, repeats=args.repeats)
             t_kpw, t_hertz2 = interleaved(funw, hertz, state, repeats=args.repeats)
-            t_hertz = min(t_hertz, t_hertz2)
-            print(f"{contacts:8d} {ds * 1e3:6.1f} {dth:7.1f} {t_kp / contacts * 1e6:9.2f} "
-                  f"{t_kpw / contacts * 1e6:9.2f} {t_hertz / contacts * 1e6:9.2f} "
-                  f"{t_kpw / t_hertz:6.1f} {compile_s:9.2f}"
+            t_kps, t_hertz3 = interleaved(funs, hertz, state, repeats=args.repeats)
+            t_hertz = min(t_hertz, t_hertz2, t_hertz3)
+            t_nw, t_hn = interleaved(kpw, hertz_stage, contacts_found, repeats=args.repeats)
+            t_ns, t_hn2 = interleaved(kps, hertz_stage, contacts_found, repeats=args.repeats)
+            per = lambda t: t / contacts * 1e6  # noqa: E731
+            print(f"{contacts:8d} {ds * 1e3:6.1f} {dth:7.1f} {per(t_kp):9.2f} {per(t_kpw):9.2f} "
+                  f"{per(t_kps):9.2f} {per(t_hertz):9.2f} {t_kpw / t_hertz:6.1f} "
+                  f"{per(t_nw):9.2f} {per(t_ns):9.2f} {per(min(t_hn, t_hn2)):9.2f} "
+                  f"{compile_s:9.2f}"
                   + ("" if scaling == "constant" else f" ({scaling})"), flush=True)
 
 

@@ -14,6 +14,8 @@ Rows:
 
 - `hertz` and `nonhertz` at the paper's nine (Delta s, Delta theta), the contact search
   started cold (coarse scan) at every call;
+- `nonhertz ... strips`: the non-Hertzian pipeline with the KP force by the strip
+  quadrature (`ContactModel(kp_quadrature="strips")`, no Delta theta) at each Delta s;
 - `... warm`: the same with the search warm-started from the previous call's solution,
   carried through the loop (`find_contacts(..., guess=...)`, and `evaluate_contacts(...,
   guess=...)` when the pipeline accepts it; otherwise the row is not printed);
@@ -146,7 +148,7 @@ def main(argv=None):
           f"fori_loop of {args.loop} evaluations; us per evaluation (minimum of {args.repeats}"
           f" interleaved rounds); non-Hertzian strip window: "
           f"{'full grid' if args.window is None else f'{args.window * 1e3:g} mm'}")
-    print(f"{'wheelsets':>9} {'row':>24} {'us/eval':>9} {'ratio':>6} {'compile s':>9}")
+    print(f"{'wheelsets':>9} {'row':>28} {'us/eval':>9} {'ratio':>6} {'compile s':>9}")
     for n in args.wheelsets:
         geometry, track, base = setup(n)
         rows = {}  # label -> (run, ratio baseline label)
@@ -161,12 +163,17 @@ def main(argv=None):
                                         strip_window=args.window)
                 rows[f"nonhertz {ds * 1e3:.1f}mm/{dth:g}deg {mode}"] = (
                     make_loop(mode, model, geometry, track, base, args.loop), hertz)
+            for ds in sorted({ds for ds, _ in combos}):
+                model = wr.ContactModel(method="nonhertz", ds=ds, kp_quadrature="strips",
+                                        strip_window=args.window)
+                rows[f"nonhertz {ds * 1e3:.1f}mm strips {mode}"] = (
+                    make_loop(mode, model, geometry, track, base, args.loop), hertz)
         compile_s = {label: compile_loop(run) for label, (run, _) in rows.items()}
         us = time_loops({label: run for label, (run, _) in rows.items()}, args.repeats,
                         args.loop)
         for label, (_, baseline) in rows.items():
             ratio = f"{us[label] / us[baseline]:6.2f}" if baseline else f"{'':>6}"
-            print(f"{n:9d} {label:>24} {us[label]:9.1f} {ratio} {compile_s[label]:9.2f}",
+            print(f"{n:9d} {label:>28} {us[label]:9.1f} {ratio} {compile_s[label]:9.2f}",
                   flush=True)
 
 

@@ -8,6 +8,8 @@ at 0.1 mm / 2.5 deg) printed beside the paper's values.
     python scripts/bench_simulate.py --scenarios --out runs  # and keep every run's results
     python scripts/bench_simulate.py --fig15 --duration 10  # the batch study
     python scripts/bench_simulate.py --fig15 --duration 2 --settings 0.2,5   # a subset
+    python scripts/bench_simulate.py --scenarios --names bogie_tangent \
+        --methods hertz nonhertz nonhertz-strips   # and the KP force by the strip quadrature
 
 Times are wall-clock on this machine (compilation excluded from `wall_s`, reported as
 `compile_s`); the real-time factor is wall / simulated time.
@@ -67,7 +69,9 @@ def scenarios(args):
         if args.duration:
             base = dataclasses.replace(base, duration_s=min(args.duration, base.duration_s))
         for method in args.methods:
-            res, r = run(base, method=method)
+            settings = dict(method="nonhertz", kp_quadrature="strips") \
+                if method == "nonhertz-strips" else dict(method=method)
+            res, r = run(base, **settings)
             if args.out:
                 res.save(pathlib.Path(args.out) / f"{name}_{method}")
             print(f"| {name} | {method} | {base.duration_s:g} | {r['compile_s']:.1f} | {r['wall_s']:.1f} | "
@@ -114,7 +118,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scenarios", action="store_true")
     p.add_argument("--names", nargs="+", default=["wheelset_tangent", "bogie_tangent", "vehicle_curve"])
-    p.add_argument("--methods", nargs="+", default=["hertz", "nonhertz"], choices=["hertz", "nonhertz"])
+    p.add_argument("--methods", nargs="+", default=["hertz", "nonhertz"], choices=["hertz", "nonhertz", "nonhertz-strips"])
     p.add_argument("--out", default=None, help="folder: each scenario run's results.csv and summary.json "
                    "go to OUT/NAME_METHOD")
     p.add_argument("--fig15", action="store_true")

@@ -80,8 +80,7 @@ def benchmark_case(shared, ds=1e-4, dtheta_deg=5.0):
     from wheelrail_jax.contact import ContactModel, static_contact
     from wheelrail_jax.geometry import WheelsetGeometry
     from wheelrail_jax.materials import Material
-    from wheelrail_jax.profiles._library import rail_profile, wheel_profile
-    from wheelrail_jax.profiles._split import split_tread_flange
+    from wheelrail_jax.profiles import rail_profile, split_tread_flange, wheel_profile
     from wheelrail_jax.track import tangent_track
 
     shared = pathlib.Path(shared)

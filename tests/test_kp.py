@@ -38,9 +38,11 @@ def _hertz_sphere(delta, radius=R0):
     return a, force, p0
 
 
+@pytest.mark.parametrize("quadrature", ["polar", "strips"])
 @pytest.mark.parametrize("delta", [2e-5, 8e-5])
-def test_sphere_reproduces_hertz(delta):
-    """eps = 0.5 on a sphere against a plane: patch radius, force and p0 of Hertz (< 1 %)."""
+def test_sphere_reproduces_hertz(delta, quadrature):
+    """eps = 0.5 on a sphere against a plane: patch radius, force and p0 of Hertz (< 1 %),
+    with the paper's polar quadrature (eq. 49) and with the strip quadrature."""
     wheel, rail = _sphere_profiles()
 
     @jax.jit
@@ -48,7 +50,8 @@ def test_sphere_reproduces_hertz(delta):
         patch = kp_patch_from_profiles(
             wheel, rail, 0.0, 0.0, FLAT, FLAT, d, R0, 0.5, ds=1e-4, max_half_width=0.02
         )
-        return patch, kp_normal_force(patch, MATERIAL, dtheta=math.radians(5.0))
+        return patch, kp_normal_force(patch, MATERIAL, dtheta=math.radians(5.0),
+                                      quadrature=quadrature)
 
     patch, normal = run(delta)
     a, force, p0 = _hertz_sphere(delta)
@@ -115,8 +118,9 @@ def test_scaling_is_checked():
         kp_patch(y, g, 1e-5, R0, ds=1e-4, scaling="kpec")
 
 
+@pytest.mark.parametrize("quadrature", ["polar", "strips"])
 @pytest.mark.parametrize("scaling", ["constant", "ellipticity"])
-def test_no_contact_gives_zero_without_nan(scaling):
+def test_no_contact_gives_zero_without_nan(scaling, quadrature):
     wheel, rail = _sphere_profiles()
 
     def force(d):
@@ -124,7 +128,8 @@ def test_no_contact_gives_zero_without_nan(scaling):
             wheel, rail, 0.0, 0.0, FLAT, FLAT, d, R0, ds=2e-4, max_half_width=0.01,
             scaling=scaling,
         )
-        return kp_normal_force(patch, MATERIAL, dtheta=math.radians(10.0)).force
+        return kp_normal_force(patch, MATERIAL, dtheta=math.radians(10.0),
+                               quadrature=quadrature).force
 
     value_and_grad = jax.jit(jax.value_and_grad(force))
     for d in (-1e-5, 0.0):
@@ -159,7 +164,7 @@ def _emulated_contact(wheel, rail, shift, lowering):
     return yw, yr, patch_map, delta, rolling_radius_q(wheel, yw, R0)
 
 
-def _make_kp(ds=1e-4, dtheta=5.0, limiting=True, scaling="constant"):
+def _make_kp(ds=1e-4, dtheta=5.0, limiting=True, scaling="constant", quadrature="polar"):
     wheel, rail = _curved_profiles()
 
     def evaluate(shift, lowering, epsilon=0.55):
@@ -168,7 +173,8 @@ def _make_kp(ds=1e-4, dtheta=5.0, limiting=True, scaling="constant"):
             wheel, rail, yw, yr, m, m, delta, radius, epsilon,
             ds=ds, max_half_width=0.015, limiting=limiting, scaling=scaling,
         )
-        normal = kp_normal_force(patch, MATERIAL, dtheta=math.radians(dtheta))
+        normal = kp_normal_force(patch, MATERIAL, dtheta=math.radians(dtheta),
+                                 quadrature=quadrature)
         return normal.force, jnp.sum(patch.inside)
 
     return evaluate
@@ -208,7 +214,8 @@ def continuity_functions():
             "grad_shift": jax.jit(jax.grad(lambda s: ev(s, 6e-5)[0])),
         }
 
-    kinds = {True: {}, False: {}, "ellipticity": {"scaling": "ellipticity"}}
+    kinds = {True: {}, False: {}, "ellipticity": {"scaling": "ellipticity"},
+             "strips": {"quadrature": "strips"}}
     return {
         kind: functions(_make_kp(ds=2e-4, dtheta=10.0, limiting=kind is not False, **extra))
         for kind, extra in kinds.items()
@@ -216,12 +223,13 @@ def continuity_functions():
 
 
 @pytest.mark.parametrize("kind", [pytest.param(True, id="constant"),
+                                  pytest.param("strips", id="strips"),
                                   pytest.param("ellipticity", id="ellipticity", marks=pytest.mark.slow)])
 @pytest.mark.parametrize("variable", ["delta", "shift"])
 def test_force_continuous_across_strip_entry_and_exit(continuity_functions, variable, kind):
     """Relative jump of N below 1e-6 per 1e-9 m of motion, finite derivative, at strip
     entries (penetration rising) and at entries and exits on both sides (lateral shift),
-    for the paper's constant eps and for the ellipticity scaling."""
+    for the paper's constant eps, the ellipticity scaling and the strip quadrature."""
     fun = continuity_functions[kind][variable]
     grad = continuity_functions[kind]["grad_" + variable]
     lo, hi = (4e-5, 6.5e-5) if variable == "delta" else (1.5e-3, 2.5e-3)
@@ -294,6 +302,73 @@ def test_polar_integral_follows_eq49_on_an_asymmetric_patch(dtheta_deg):
     ratio = _polar_quadrature_numpy(np.asarray(patch.x_lead_sq), ds, dtheta)
     expected = math.pi * float(MATERIAL.contact_modulus) * delta * ratio
     assert float(force) == pytest.approx(expected, rel=1e-12)
+
+
+def _asymmetric_patch(ds, delta, shape):
+    from wheelrail_jax.patch import kp_patch, strip_grid
+
+    y = strip_grid(ds, 0.01)
+    gaps = {"cubic": 2.0 * y**2 + 150.0 * y**3, "sphere": 0.5 / R0 * y**2,
+            "flat": 4.0 * y**2 + 3e4 * y**4}
+    return kp_patch(y, gaps[shape], delta, R0, 0.5 if shape == "sphere" else 0.55, ds=ds)
+
+
+@pytest.mark.parametrize("shape", ["cubic", "sphere", "flat"])
+def test_strip_quadrature_converges_to_the_polar_integral(shape):
+    """The strip quadrature (exact over x) against eq. 48 on the same patch integrated on a
+    converged polar grid (0.25 deg, Delta r = Delta s / 20): within 4e-4 at
+    Delta s = 0.2 mm, second order in Delta s, and below eq. 49's error at 5 deg."""
+    errors = {}
+    for ds in (2e-4, 1e-4):
+        for delta in (2e-5, 8e-5):
+            patch = _asymmetric_patch(ds, delta, shape)
+            reference = float(kp_normal_force(patch, MATERIAL, dtheta=math.radians(0.25),
+                                              dr=ds / 20).force)
+            strips = kp_normal_force(patch, MATERIAL, quadrature="strips")
+            polar = float(kp_normal_force(patch, MATERIAL, dtheta=math.radians(5.0)).force)
+            errors[ds, delta] = abs(float(strips.force) / reference - 1.0)
+            assert errors[ds, delta] < 4e-4
+            assert errors[ds, delta] < 0.5 * abs(polar / reference - 1.0)
+            assert not bool(strips.truncated)
+    for delta in (2e-5, 8e-5):
+        assert errors[1e-4, delta] < errors[2e-4, delta] / 3.0
+
+
+@pytest.mark.parametrize("curvature", [30.0, 60.0])
+def test_strip_quadrature_on_narrow_patches(curvature):
+    """Narrow, long patches (0.85-1.7 mm wide, 4-9 strips: flange contacts) against the
+    converged polar grid: the strip quadrature within 2e-3 and a quarter of eq. 49's error
+    at 5 deg (which reaches 2 % here)."""
+    from wheelrail_jax.patch import kp_patch, strip_grid
+
+    for ds in (2e-4, 1e-4):
+        y = strip_grid(ds, 0.01)
+        for delta in (2e-5, 4e-5):
+            patch = kp_patch(y, curvature * y**2 + 300.0 * y**3, delta, R0, 0.55, ds=ds)
+            assert float(patch.width) < 2e-3
+            reference = float(kp_normal_force(patch, MATERIAL, dtheta=math.radians(0.25),
+                                              dr=ds / 20).force)
+            strips = float(kp_normal_force(patch, MATERIAL, quadrature="strips").force)
+            polar = float(kp_normal_force(patch, MATERIAL, dtheta=math.radians(5.0)).force)
+            error = abs(strips / reference - 1.0)
+            assert error < 2e-3
+            assert error < 0.25 * abs(polar / reference - 1.0)
+
+
+def test_strip_quadrature_p0_and_batches():
+    """p0 (eq. 45) of the strip quadrature against the converged polar grid (same
+    denominator), and a batch of patches equals the patches one by one."""
+    patch = _asymmetric_patch(2e-4, 4e-5, "cubic")
+    strips = kp_normal_force(patch, MATERIAL, quadrature="strips")
+    reference = kp_normal_force(patch, MATERIAL, dtheta=math.radians(0.25), dr=1e-5)
+    assert float(strips.p0) == pytest.approx(float(reference.p0), rel=4e-4)
+    patches = jax.vmap(lambda d: _asymmetric_patch(2e-4, d, "cubic"))(jnp.array([2e-5, 6e-5]))
+    batched = kp_normal_force(patches, MATERIAL, quadrature="strips").force
+    single = [float(kp_normal_force(_asymmetric_patch(2e-4, d, "cubic"), MATERIAL,
+                                    quadrature="strips").force) for d in (2e-5, 6e-5)]
+    np.testing.assert_allclose(batched, single, rtol=1e-13)
+    with pytest.raises(ValueError, match="quadrature"):
+        kp_normal_force(patch, MATERIAL, quadrature="cartesian")
 
 
 def test_convergence_in_dtheta():
@@ -440,3 +515,35 @@ def test_pipeline_window_and_contactless_zone_match_the_full_grid():
     assert bool(jnp.all(narrow.truncated[tread]))
     with pytest.raises(ValueError, match="strip_window"):
         wr.ContactModel(method="nonhertz", ds=4e-4, strip_window=0.003)
+
+
+def test_pipeline_strip_quadrature_agrees_with_eq49():
+    """`evaluate_contacts` with `kp_quadrature="strips"` on S1002 / UIC60 1:40: the same
+    patches as the polar rule, normal forces within eq. 49's discretisation error (2e-3),
+    contact forces and their derivative finite, the flange zone still zero."""
+    import wheelrail_jax as wr
+    from wheelrail_jax.rigid import planar_contact_height
+
+    geometry = wr.WheelsetGeometry.build(wr.split_tread_flange(wr.s1002()), nominal_radius=0.46,
+                                         profile_distance=1.5)
+    track = wr.tangent_track(wr.uic60(cant=1 / 40))
+    z0, roll0 = planar_contact_height(geometry, track, 2e-3)
+    velocity, omega = jnp.array([10.0, 0.0, 0.0]), jnp.array([0.0, 10.0 / 0.46, 0.0])
+
+    def run(quadrature):
+        model = wr.ContactModel(method="nonhertz", ds=2e-4, strip_window=0.01,
+                                kp_quadrature=quadrature)
+
+        def normal(lowering):
+            state = wr.WheelsetState(y=2e-3, z=z0 - lowering, roll=roll0)
+            return wr.evaluate_contacts(model, geometry, track, state, velocity, omega)
+
+        return jax.jit(normal)(6e-5), jax.jit(jax.grad(lambda d: jnp.sum(normal(d).normal_force)))(6e-5)
+
+    (polar, _), (strips, slope) = run("polar"), run("strips")
+    tread, flange = (slice(None), 0), (slice(None), 1)
+    np.testing.assert_allclose(strips.area, polar.area, rtol=1e-14)
+    np.testing.assert_allclose(strips.normal_force[tread], polar.normal_force[tread], rtol=2e-3)
+    assert not np.allclose(strips.normal_force[tread], polar.normal_force[tread], rtol=1e-9)
+    assert bool(jnp.all(strips.normal_force[flange] == 0.0))
+    assert np.isfinite(float(slope)) and float(slope) > 0.0

@@ -139,6 +139,7 @@ BAD = [
      "contact.method: must be one of 'hertz', 'nonhertz', got 'hertzian' (did you mean 'hertz'?)"),
     ("[contact]\ndamping_law = 'ln'\n", "contact.damping_law: must be one of"),
     ("[contact]\nkp_scaling = 'elliptic'\n", "contact.kp_scaling: must be one of"),
+    ("[contact]\nkp_quadrature = 'trapezoid'\n", "contact.kp_quadrature: must be one of"),
     ("[solver]\nname = 'tsit'\n", "solver.name: must be one of 'tsit5', 'dopri5', 'kvaerno5', "
                                   "got 'tsit' (did you mean 'tsit5'?)"),
     ("[track]\nkind = 'helix'\n", "track.kind: must be one of 'tangent', 'curve'"),

@@ -35,6 +35,8 @@ def test_model_rejects_bad_settings():
         ContactModel(epsilon=1.5)
     with pytest.raises(ValueError, match="max_half_width"):
         ContactModel(max_half_width=0.2)
+    with pytest.raises(ValueError, match="kp_quadrature"):
+        ContactModel(kp_quadrature="cartesian")
 
 
 @pytest.mark.parametrize(
@@ -46,6 +48,7 @@ def test_model_rejects_bad_settings():
         (["--vertical-load", "-5"], "load"),
         (["--vertical-load", "1e4", "--shift", "3"], "shift"),
         (["--vertical-load", "1e4", "--kp-scaling", "kpec"], "--kp-scaling"),
+        (["--vertical-load", "1e4", "--kp-quadrature", "trapezoid"], "--kp-quadrature"),
     ],
 )
 def test_cli_bad_input_is_a_clean_error(capsys, extra, message):
@@ -271,15 +274,18 @@ def test_manchester_benchmark_kinematic_creepages(shared_dir, case):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("tangential, scaling", [(None, "constant"), ("polach", "ellipticity")])
-def test_cli_json_names_the_tangential_model(capsys, tangential, scaling):
+@pytest.mark.parametrize("tangential, scaling, quadrature",
+                         [(None, "constant", "polar"), ("polach", "ellipticity", "strips")])
+def test_cli_json_names_the_tangential_model(capsys, tangential, scaling, quadrature):
     extra = [] if tangential is None else ["--tangential", tangential]
     code = main(["static", "--vertical-load", "10000", "--method", "nonhertz", "--ds", "3e-4",
-                 "--dtheta-deg", "10", "--kp-scaling", scaling, "--json", *extra])
+                 "--dtheta-deg", "10", "--kp-scaling", scaling, "--kp-quadrature", quadrature,
+                 "--json", *extra])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert out["wheelset"]["tangential"] == (tangential or "kbtnh")
     assert out["wheelset"]["kp_scaling"] == scaling
+    assert out["wheelset"]["kp_quadrature"] == quadrature
     assert ("kbtnh_table" in out["wheelset"]) == (tangential is None)
     for c in out["contacts"]:
         assert c["kbtnh_clipped"] is False

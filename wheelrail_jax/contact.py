@@ -66,6 +66,7 @@ __all__ = [
     "ContactResult",
     "CreepLaw",
     "DampingLaw",
+    "KPQuadrature",
     "KPScaling",
     "Method",
     "evaluate_contacts",
@@ -100,6 +101,15 @@ class KPScaling(str, enum.Enum):
 
     CONSTANT = "constant"
     ELLIPTICITY = "ellipticity"
+
+
+class KPQuadrature(str, enum.Enum):
+    """Quadrature of the KP normal force (eq. 48): the paper's `POLAR` trapezoidal rule
+    (eq. 49, with `ContactModel.dtheta`) or the `STRIPS` rule, exact over x on every strip
+    (an extension: no angular step, second-order error in Delta s, `normal._kp`)."""
+
+    POLAR = "polar"
+    STRIPS = "strips"
 
 
 class DampingLaw(str, enum.Enum):
@@ -174,6 +184,10 @@ class ContactModel(eqx.Module):
     - `ds`: strip width Delta s [m] (static, default 0.1 mm); the radial step of the KP
       integral is the same (Delta r = Delta s, as in the paper).
     - `dtheta`: angular step of the KP integral [rad] (static, default 5 deg).
+    - `kp_quadrature`: static `KPQuadrature`, `"polar"` (the paper's eq. 49, default) or
+      `"strips"` (exact integrals over x on every strip, an extension: five to seven times
+      more accurate than eq. 49 at 5 deg and Delta s = 0.2 mm on tread patches, ten on
+      narrow flange patches, and a third of its time; `dtheta` is then not used).
     - `max_half_width`: largest patch extent on either side of the contact point [m]
       (static, default 20 mm); patches reaching it are flagged `truncated`.
     - `strip_window`: static half-width [m] of a strip window around the contact point
@@ -204,6 +218,9 @@ class ContactModel(eqx.Module):
     kp_scaling: KPScaling = eqx.field(static=True, default=KPScaling.CONSTANT, converter=_enum(KPScaling, "kp_scaling"))
     ds: float = eqx.field(static=True, default=1e-4)
     dtheta: float = eqx.field(static=True, default=math.radians(5.0))
+    kp_quadrature: KPQuadrature = eqx.field(
+        static=True, default=KPQuadrature.POLAR, converter=_enum(KPQuadrature, "kp_quadrature")
+    )
     max_half_width: float = eqx.field(static=True, default=0.02)
     strip_window: float | None = eqx.field(static=True, default=None)
     tangential: CreepLaw | None = eqx.field(static=True, default=None, converter=_optional_enum(CreepLaw, "tangential"))
@@ -297,6 +314,7 @@ def _nonhertz_zone(model: ContactModel, zone_profile, rail_profile, contacts: Co
             delta, contacts.rolling_radius_q, model.epsilon, model.material, ds=model.ds,
             max_half_width=model.max_half_width, dtheta=model.dtheta,
             scaling=model.kp_scaling.value, window=model.strip_window, fallback=False,
+            quadrature=model.kp_quadrature.value,
         )
 
     def no_contact():

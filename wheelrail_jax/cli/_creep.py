@@ -150,7 +150,7 @@ _POLACH_ARGS = (
 
 
 def _polach_batch_impl(a, b, n, xi, eta, phi, mu, g, nu, k_a, k_s, ratio, decay, speed):
-    from ..tangential._polach import Polach
+    from ..tangential import Polach
 
     model = Polach(k_a=k_a, k_s=k_s, friction_ratio=ratio, friction_decay=decay,
                    falling_friction=True)
@@ -178,7 +178,7 @@ _polach_batch = _lazy_jit(_polach_batch_impl)
 
 
 def _linear_batch_impl(a, b, xi, eta, phi, g, nu):
-    from ..tangential._kalker import kalker_coefficients, kalker_linear
+    from ..tangential import kalker_coefficients, kalker_linear
 
     return kalker_linear(a, b, xi, eta, phi, g, nu) + kalker_coefficients(a / b, nu)
 

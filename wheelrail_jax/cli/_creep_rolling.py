@@ -28,8 +28,8 @@ def _material(g, nu):
 def _fastsim_one(a, bn, bp, n, xi, eta, phi, mu, g, nu):
     import jax.numpy as jnp
 
-    from ..tangential._fastsim import fastsim_flexibilities, fastsim_strips
-    from ..tangential._sdec import sdec_strips
+    from ..tangential import fastsim_flexibilities, fastsim_strips
+    from ..tangential import sdec_strips
 
     mat = _material(g, nu)
     strips = sdec_strips(a, bn, bp, n, 64)
@@ -61,7 +61,7 @@ def _evaluate_kbtnh(columns):
 
     from ..materials import Material
     from ..tables import load_table
-    from ..tangential._kbtnh import kbtnh_forces
+    from ..tangential import kbtnh_forces
 
     path = find_kbtnh_table()
     if _COMPILED.get("kbtnh_path") != path:
@@ -80,7 +80,7 @@ def _evaluate_kbtnh(columns):
 
 
 def _evaluate_exact(columns):
-    from ..tangential._sdec import sdec_exact_solver
+    from ..tangential import sdec_exact_solver
 
     n_cases = len(columns["a_m"])
     out = {k: np.zeros(n_cases) for k in ("fx_N", "fy_N", "mz_Nm")}

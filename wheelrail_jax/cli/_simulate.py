@@ -27,6 +27,7 @@ _OVERRIDES = {
     "speed": "speed_m_s",
     "ds": "contact.ds_m",
     "dtheta_deg": "contact.dtheta_deg",
+    "kp_quadrature": "contact.kp_quadrature",
     "solver": "solver.name",
     "rtol": "solver.rtol",
     "atol": "solver.atol",
@@ -59,6 +60,9 @@ def register(subparsers) -> None:
     p.add_argument("--ds", type=float, metavar="M", help="strip width Delta s [m] (nonhertz)")
     p.add_argument("--dtheta-deg", type=float, metavar="D",
                    help="angular step Delta theta [deg] (nonhertz)")
+    p.add_argument("--kp-quadrature", choices=("polar", "strips"),
+                   help="KP force quadrature: the paper's polar rule (eq. 49) or exact "
+                        "integrals over x on every strip (nonhertz)")
     p.add_argument("--solver", metavar="NAME",
                    help="tsit5, dopri5 (explicit) or kvaerno5 (implicit)")
     p.add_argument("--rtol", type=float, metavar="R", help="relative tolerance")

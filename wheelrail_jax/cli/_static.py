@@ -71,6 +71,9 @@ def register(subparsers) -> None:
     p.add_argument("--kp-scaling", choices=("constant", "ellipticity"), default="constant",
                    help="KP patch scaling: the paper's constant eps, or the strip-wise eps(y) "
                         "that reproduces Hertz ellipses (extension, after CONTACT's KPEC)")
+    p.add_argument("--kp-quadrature", choices=("polar", "strips"), default="polar",
+                   help="KP force quadrature: the paper's polar trapezoidal rule (eq. 49, "
+                        "--dtheta-deg), or exact integrals over x on every strip (extension)")
     p.add_argument("--max-half-width", type=float, default=0.02,
                    help="largest patch extent on either side of the contact point [m]")
     p.add_argument("--mu", type=float, default=0.3, help="friction coefficient [-]")
@@ -132,7 +135,8 @@ def build_case(args):
     model = ContactModel(
         method=args.method, material=material, friction=args.mu, epsilon=args.epsilon,
         ds=args.ds, dtheta=math.radians(args.dtheta_deg), max_half_width=args.max_half_width,
-        kp_scaling=args.kp_scaling, tangential=tangential, kbtnh_table=table,
+        kp_scaling=args.kp_scaling, kp_quadrature=args.kp_quadrature, tangential=tangential,
+        kbtnh_table=table,
     )
     geometry, track = build_wheelset(args)
     return geometry, track, model
@@ -291,6 +295,7 @@ def case_document(solution, geometry, track, model, method: str) -> dict:
     }
     if method == "nonhertz":
         wheelset["kp_scaling"] = model.kp_scaling
+        wheelset["kp_quadrature"] = model.kp_quadrature
     if model.tangential == "kbtnh":
         meta = model.kbtnh_table.info
         wheelset["kbtnh_table"] = {k: meta.get(k) for k in ("grid", "solver", "settings",

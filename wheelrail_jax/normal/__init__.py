@@ -19,6 +19,7 @@ from ._hertz import (
 )
 from ._kp import (
     DEFAULT_WINDOW,
+    KP_QUADRATURES,
     KPNormal,
     kp_contacts,
     kp_damped_normal_force,
@@ -40,6 +41,7 @@ __all__ = [
     "hertz_normal_force",
     "lankarani_nikravesh_force",
     "DEFAULT_WINDOW",
+    "KP_QUADRATURES",
     "KPNormal",
     "kp_contacts",
     "kp_damped_normal_force",

@@ -30,6 +30,27 @@ integrals, the force and p0 are continuous and continuously differentiable when 
 crosses a radial node (a plain trapezoidal rule would jump there as the strips' limiting
 strips would without interpolation). The r weight of the numerator is taken at the interval
 midpoint.
+
+Strip quadrature (`quadrature="strips"`, an extension beyond the paper): the integrals of
+eq. 46 over x are exact on every strip,
+
+    int_0^x_L S dx = pi x_L^2 / 4,   int_0^x_L S / r dx = c (K(k) - E(k)) = x_L^2 K S1 / c,
+
+c = sqrt(x_L^2 + y^2), k = x_L / c (complete elliptic integrals by the AGM,
+`patch.elliptic_k_and_s1`), so eq. 48 becomes two integrals over y of the same linear
+interpolant of x_L^2 that eq. 49 samples. On each strip interval the positive part q of
+that interpolant is integrated exactly against 1 (M0) and against the kernel's logarithmic
+singularity at Q, -ln|y| (M_log); the remaining smooth factors are taken at the centroid
+y_bar of q on the interval:
+
+    denominator = sum_k H(y_bar_k) M0_k + M_log,k / c(y_bar_k),  H = (K S1 + ln|y|) / c,
+    numerator = (pi / 4) sum_k M0_k.
+
+The rule has no angular step and no radial grid; its error is second order in Delta s
+(against the converged polar integral of the same patch: 1e-5 to 3.5e-4 at Delta s = 0.2 mm,
+five to seven times below eq. 49's at Delta theta = 5 deg; on narrow flange patches of a
+few strips up to 2e-3, where eq. 49 at 5 deg is off by up to 2 %, `tests/test_kp.py`), and
+it is continuous and continuously differentiable when a strip enters or leaves the patch.
 """
 
 from __future__ import annotations
@@ -41,18 +62,20 @@ import jax
 import jax.numpy as jnp
 
 from ..materials import Material
-from ..patch._kp import (
+from ..patch import (
     DEFAULT_EPSILON,
+    DEFAULT_NEWTON_ITERATIONS,
     KPPatch,
+    elliptic_k_and_s1,
     interpolate_on_strips,
     kp_patch_from_profiles,
     sqrt_linear_integral,
 )
-from ..patch._strips import DEFAULT_NEWTON_ITERATIONS
 from ._damping import DampingState, damping_factor, reference_velocity
 
 __all__ = [
     "DEFAULT_WINDOW",
+    "KP_QUADRATURES",
     "KPNormal",
     "kp_angle_count",
     "kp_contacts",
@@ -66,6 +89,10 @@ __all__ = [
 # Half-width [m] of the strip window of `kp_contacts`: wheel tread patches near the bogie
 # load reach 5-8 mm from Q; wider patches make the batch fall back to the full grid.
 DEFAULT_WINDOW = 0.01
+# Quadratures of eq. 48: the paper's polar trapezoidal rule (eq. 49) or exact strip integrals.
+KP_QUADRATURES = ("polar", "strips")
+# AGM steps of the strip quadrature: double precision for k' >= 1e-5 (`patch.elliptic_k_and_s1`).
+_STRIP_AGM_STEPS = 7
 
 
 def kp_angle_count(dtheta: float) -> int:
@@ -151,6 +178,73 @@ def _polar_integrals(patch: KPPatch, dtheta: float, dr: float, max_radius: float
     return tuple(v.reshape(batch) for v in (numerator, denominator, radial_truncation))
 
 
+def _safe_ratio(numerator, denominator, valid):
+    return jnp.where(valid, numerator / jnp.where(valid, denominator, 1.0), 0.0)
+
+
+# Gauss-Legendre nodes and weights on [0, 1] for -ln|y| on intervals away from Q.
+_GAUSS_NODES = (0.5 - 0.5 * math.sqrt(0.6), 0.5, 0.5 + 0.5 * math.sqrt(0.6))
+_GAUSS_WEIGHTS = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
+
+
+def _strip_integrals(patch: KPPatch):
+    """Numerator and denominator of eq. 48 by the strip quadrature (module docstring), for
+    patches with any leading batch axes; the strip grid has y = 0 at its centre node.
+
+    On the two intervals that end at Q, int q (-ln|y|) dy is exact; on the others -ln|y|
+    is smooth (|y| >= Delta s) and three Gauss points suffice. Every expression stays
+    well conditioned when the positive part of an interval shrinks to nothing."""
+    q = patch.x_lead_sq
+    ds = patch.ds
+    m = q.shape[-1]
+    centre = (m - 1) // 2
+    y_a = (jnp.arange(m - 1) - centre) * ds
+    q_a, q_b = q[..., :-1], q[..., 1:]
+    pos_a, pos_b = q_a > 0.0, q_b > 0.0
+    # the part of each interval where q > 0, with q linear from q_0 at y_0 to q_1 at y_1
+    crossing = y_a + ds * _safe_ratio(q_a, q_a - q_b, pos_a ^ pos_b)
+    y_0 = jnp.where(pos_a, y_a, crossing)
+    y_1 = jnp.where(pos_b, y_a + ds, crossing)
+    q_0 = jnp.where(pos_a, q_a, 0.0)
+    q_1 = jnp.where(pos_b, q_b, 0.0)
+    length = jnp.where(pos_a | pos_b, y_1 - y_0, 0.0)
+    total = q_0 + q_1
+    present = total > 0.0
+    moment_0 = 0.5 * length * total
+    # centroid of q on the interval, and q there
+    fraction = _safe_ratio(q_0 + 2.0 * q_1, 3.0 * total, present)
+    y_bar = jnp.where(present, y_0 + fraction * length, 1.0)
+    q_bar = jnp.where(present, q_0 + (q_1 - q_0) * fraction, 1.0)
+    s_bar = jnp.abs(y_bar)
+    c_bar = jnp.sqrt(q_bar + s_bar**2)
+    big_k, s1 = elliptic_k_and_s1(s_bar / c_bar, _STRIP_AGM_STEPS)
+    regular = (big_k * s1 + jnp.log(s_bar)) / c_bar
+    # int q (-ln|y|) dy: at Q in closed form (s = |y| from 0 to the far end), else Gauss
+    at_q_low = jnp.arange(m - 1) == centre - 1  # interval [-ds, 0]
+    q_near = jnp.where(at_q_low, q_1, q_0)
+    q_far = jnp.where(at_q_low, q_0, q_1)
+    s_far = jnp.abs(jnp.where(at_q_low, y_0, y_1))
+    far = s_far > 0.0
+    log_far = jnp.log(jnp.where(far, s_far, 1.0))
+    at_q = s_far * (q_near * (0.75 - 0.5 * log_far) + q_far * (0.25 - 0.5 * log_far))
+    away = 0.0
+    for node, weight in zip(_GAUSS_NODES, _GAUSS_WEIGHTS):
+        y_g = jnp.abs(y_0 + node * length)
+        log_g = jnp.log(jnp.where(y_g > 0.0, y_g, 1.0))
+        away = away - weight * (q_0 + node * (q_1 - q_0)) * log_g
+    touches_q = at_q_low | (jnp.arange(m - 1) == centre)
+    log_moment = jnp.where(touches_q, jnp.where(far, at_q, 0.0), away * length)
+    pieces = jnp.where(present, regular * moment_0 + log_moment / c_bar, 0.0)
+    return 0.25 * jnp.pi * jnp.sum(moment_0, axis=-1), jnp.sum(pieces, axis=-1)
+
+
+def _quadrature_name(quadrature: str) -> str:
+    """The quadrature's name, or ValueError unless it is one of `KP_QUADRATURES`."""
+    if quadrature not in KP_QUADRATURES:
+        raise ValueError(f"KP quadrature must be one of {KP_QUADRATURES}, got {quadrature!r}")
+    return str(getattr(quadrature, "value", quadrature))
+
+
 def kp_normal_force(
     patch: KPPatch,
     material: Material = Material(),
@@ -158,6 +252,7 @@ def kp_normal_force(
     dtheta: float = math.radians(5.0),
     dr: float | None = None,
     max_radius: float | None = None,
+    quadrature: str = "polar",
 ) -> KPNormal:
     """KP normal force (eq. 48, trapezoidal rule eq. 49), p0 (eq. 45), for one contact.
 
@@ -169,16 +264,24 @@ def kp_normal_force(
     - `dr`: radial step [m] (static; default the strip width, as in the paper, dr = ds).
     - `max_radius`: radial extent [m] of the polar grid (static; default the strip grid's
       half-width, i.e. the maximum patch half-width).
+    - `quadrature`: static, `"polar"` (the paper's eq. 49, default) or `"strips"` (exact
+      integrals over x on every strip, module docstring; `dtheta`, `dr` and `max_radius`
+      are then not used).
 
     **Returns:** `KPNormal`; zero force and pressures without contact. Differentiable in the
     patch (hence in eps, delta, R_Q and the profile positions) and in the material. A
     patch with leading batch axes gives results with those axes (faster than `jax.vmap`
     on the CPU, `_polar_integrals`).
     """
-    dr = patch.ds if dr is None else float(dr)
-    half_width = 0.5 * (patch.y.shape[-1] - 1) * patch.ds
-    max_radius = half_width if max_radius is None else float(max_radius)
-    numerator, denominator, radial_truncation = _polar_integrals(patch, dtheta, dr, max_radius)
+    if _quadrature_name(quadrature) == "strips":
+        numerator, denominator = _strip_integrals(patch)
+        radial_truncation = False
+    else:
+        dr = patch.ds if dr is None else float(dr)
+        half_width = 0.5 * (patch.y.shape[-1] - 1) * patch.ds
+        max_radius = half_width if max_radius is None else float(max_radius)
+        numerator, denominator, radial_truncation = _polar_integrals(
+            patch, dtheta, dr, max_radius)
     contact = patch.in_contact & (denominator > 0.0)
     safe_den = jnp.where(contact, denominator, 1.0)
     stiffness = jnp.pi * material.contact_modulus * patch.delta
@@ -256,6 +359,7 @@ def kp_contacts(
     window: float | None = DEFAULT_WINDOW,
     fallback: bool = True,
     iterations: int = DEFAULT_NEWTON_ITERATIONS,
+    quadrature: str = "polar",
 ):
     """KP patches (eq. 22-33) and normal forces (eq. 44-49) of a batch of contacts, on
     patch-sized arrays.
@@ -275,7 +379,7 @@ def kp_contacts(
     **Arguments:** as `patch.kp_patch_from_profiles` and `kp_normal_force`, with a leading
     batch axis on `wheel_y`, `rail_y` (n,), `wheel_map`, `rail_map` (n, 2, 2), `delta`,
     `rolling_radius` (n,); `epsilon` a scalar or (n,); `window` [m] (static; None or
-    >= `max_half_width`: the full grid only); `fallback` (static).
+    >= `max_half_width`: the full grid only); `fallback`, `quadrature` (static).
 
     **Returns:** `(KPPatch, KPNormal)` with leading axis n. The patch's strip arrays (`y`,
     `g_und`, `x_lead_sq`, `x_lead`, `inside`, `epsilon`) cover the window only; its scalar
@@ -285,6 +389,7 @@ def kp_contacts(
     if wheel_y.ndim != 1:
         raise ValueError(f"kp_contacts takes a batch of contacts (n,), got shape {wheel_y.shape}")
     eps = jnp.broadcast_to(jnp.asarray(epsilon, dtype=jnp.float64), wheel_y.shape)
+    _quadrature_name(quadrature)
 
     def run(half_width):
         def one(yw, yr, mw, mr, d, radius, e):
@@ -294,7 +399,7 @@ def kp_contacts(
             )
 
         patch = jax.vmap(one)(wheel_y, rail_y, wheel_map, rail_map, delta, rolling_radius, eps)
-        return patch, kp_normal_force(patch, material, dtheta=dtheta)
+        return patch, kp_normal_force(patch, material, dtheta=dtheta, quadrature=quadrature)
 
     if window is None or window >= max_half_width:
         return run(max_half_width)

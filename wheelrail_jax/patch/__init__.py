@@ -4,12 +4,14 @@ the Kik-Piotrowski patch (eq. 22-33), and the SDEC shape parameters (eq. 55)."""
 from ._hertz import (
     HertzEllipse,
     elliptic_integrals,
+    elliptic_k_and_s1,
     hertz_coefficients,
     hertz_ellipse,
     hertz_ellipse_from_penetration,
     hertz_stiffness,
 )
 from ._strips import (
+    DEFAULT_NEWTON_ITERATIONS,
     LimitingStrips,
     limiting_strips,
     profile_to_patch_map,
@@ -22,9 +24,11 @@ from ._kp import (
     SCALINGS,
     KPPatch,
     ellipticity_epsilon,
+    interpolate_on_strips,
     kp_patch,
     kp_patch_from_profiles,
     rolling_radius_q,
+    sqrt_linear_integral,
     strip_window_half_width,
 )
 from ._sdec import (
@@ -36,10 +40,12 @@ from ._sdec import (
 __all__ = [
     "HertzEllipse",
     "elliptic_integrals",
+    "elliptic_k_and_s1",
     "hertz_coefficients",
     "hertz_ellipse",
     "hertz_ellipse_from_penetration",
     "hertz_stiffness",
+    "DEFAULT_NEWTON_ITERATIONS",
     "LimitingStrips",
     "limiting_strips",
     "profile_to_patch_map",
@@ -50,9 +56,11 @@ __all__ = [
     "SCALINGS",
     "KPPatch",
     "ellipticity_epsilon",
+    "interpolate_on_strips",
     "kp_patch",
     "kp_patch_from_profiles",
     "rolling_radius_q",
+    "sqrt_linear_integral",
     "strip_window_half_width",
     "SDECParameters",
     "sdec_from_dimensions",

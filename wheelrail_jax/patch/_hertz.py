@@ -53,6 +53,7 @@ from .._checks import is_concrete
 __all__ = [
     "HertzEllipse",
     "elliptic_integrals",
+    "elliptic_k_and_s1",
     "hertz_coefficients",
     "hertz_ellipse",
     "hertz_ellipse_from_penetration",
@@ -64,7 +65,7 @@ _AGM_STEPS = 12
 _MAX_RATIO = 1e8
 
 
-def _agm(k_prime, xp=jnp):
+def _agm(k_prime, xp=jnp, steps=_AGM_STEPS):
     """K(e) and S1 = (1 - E/K) / e^2 for the complementary modulus k' in (0, 1].
 
     AGM (fixed steps) with a_0 = 1, b_0 = k', c_n^2 = e^2 q_n; S1 = sum_n 2^(n-1) q_n is
@@ -72,7 +73,7 @@ def _agm(k_prime, xp=jnp):
     the complex-step table."""
     m = 1.0 - k_prime**2
     a, b, q, weight, s1 = 1.0, k_prime, 1.0, 0.5, 0.5
-    for _ in range(_AGM_STEPS):
+    for _ in range(steps):
         a_next = 0.5 * (a + b)
         q = q**2 * m / (16.0 * a_next**2)
         weight = 2.0 * weight
@@ -90,6 +91,19 @@ def elliptic_integrals(k_prime):
     **Returns:** `(K, E)`, each of shape `(...)`.
     """
     return _elliptic_integrals(jnp.asarray(k_prime, dtype=float))
+
+
+def elliptic_k_and_s1(k_prime, steps: int = _AGM_STEPS):
+    """K(e) and S1 = (1 - E(e)/K(e)) / e^2 from the complementary modulus k' = sqrt(1 - e^2),
+    so that K - E = e^2 K S1 without the cancellation at e -> 0 (S1 = 1/2 at k' = 1).
+
+    **Arguments:** `k_prime` in (0, 1], shape `(...)`; `steps`: static number of AGM steps
+    (the AGM converges quadratically: 6 steps reach double precision from k' = 1e-3,
+    7 steps from k' = 1e-5).
+
+    **Returns:** `(K, S1)`, each of shape `(...)`. Differentiable in k'.
+    """
+    return _agm(jnp.asarray(k_prime, dtype=float), steps=steps)
 
 
 @jax.jit

@@ -34,6 +34,7 @@ REQUIRED_KEYS = ("model", "duration_s", "speed_m_s")
 METHODS = ("hertz", "nonhertz")
 DAMPING_LAWS = ("lankarani_nikravesh", "flores", "calibrated")
 KP_SCALINGS = ("constant", "ellipticity")
+KP_QUADRATURES = ("polar", "strips")
 # Built-in profile names (`profiles.wheel_profile`, `profiles.rail_profile`).
 WHEEL_NAMES = ("s1002",)
 RAIL_NAMES = ("60e1", "uic50", "uic60")
@@ -289,7 +290,7 @@ _TRIPLE_RANGES = (
     ("vehicle.secondary_damping_n_s_m", 0.0, 1e9, False),
 )
 _CHOICES = (("contact.method", METHODS), ("contact.damping_law", DAMPING_LAWS),
-            ("contact.kp_scaling", KP_SCALINGS))
+            ("contact.kp_scaling", KP_SCALINGS), ("contact.kp_quadrature", KP_QUADRATURES))
 
 
 def _check_profile(key: str, value: str, names, base: pathlib.Path | None) -> str:

@@ -105,7 +105,8 @@ class WheelConfig:
 class ContactConfig:
     """Contact model (see `wheelrail_jax.ContactModel`): `method` hertz | nonhertz;
     restitution e and its damping law (`lankarani_nikravesh` eq. 43/50, `flores`,
-    `calibrated`); friction mu; KP epsilon and scaling; strip width ds and polar step."""
+    `calibrated`); friction mu; KP epsilon and scaling; strip width ds; the KP force's
+    quadrature (`polar`, the paper's eq. 49 with step dtheta, or `strips`)."""
 
     method: str = "hertz"
     restitution: float = 0.75
@@ -113,6 +114,7 @@ class ContactConfig:
     friction: float = 0.3
     epsilon: float = 0.55
     kp_scaling: str = "constant"
+    kp_quadrature: str = "polar"
     ds_m: float = 2e-4
     dtheta_deg: float = 5.0
     young_modulus_pa: float = 208e9

@@ -72,7 +72,8 @@ class StaticCase(CaseType):
         "shift_m": 0.0, "yaw_rad": 0.0, "vertical_load_N": 1e4, "epsilon": 0.55,
         "friction": 0.3, "speed_m_s": 2.0,
         # grouped (static settings, array sizes, profiles)
-        "method": "hertz", "kp_scaling": "constant", "tangential": "default",
+        "method": "hertz", "kp_scaling": "constant", "kp_quadrature": "polar",
+        "tangential": "default",
         "ds_m": 1e-4, "dtheta_deg": 5.0, "max_half_width_m": 0.02,
         "wheel": "s1002", "rail": "uic60", "rail_cant": "default",
         "nominal_radius_m": 0.46, "profile_distance_m": 1.5, "gauge_m": 1.435,
@@ -99,6 +100,9 @@ class StaticCase(CaseType):
         if p["kp_scaling"] not in ("constant", "ellipticity"):
             raise ValueError(f"kp_scaling must be 'constant' or 'ellipticity', got "
                              f"{p['kp_scaling']!r}")
+        if p["kp_quadrature"] not in ("polar", "strips"):
+            raise ValueError(f"kp_quadrature must be 'polar' or 'strips', got "
+                             f"{p['kp_quadrature']!r}")
         if p["tangential"] not in ("default", "polach", "kbtnh"):
             raise ValueError(f"tangential must be 'default', 'polach' or 'kbtnh', got "
                              f"{p['tangential']!r}")
@@ -153,7 +157,8 @@ def _static_setup(group_items):
     track = tangent_track(rail_profile(g["rail"], cant), gauge=g["gauge_m"],
                           gauge_depth=g["gauge_depth_m"])
     model = ContactModel(
-        method=g["method"], kp_scaling=g["kp_scaling"], ds=g["ds_m"],
+        method=g["method"], kp_scaling=g["kp_scaling"], kp_quadrature=g["kp_quadrature"],
+        ds=g["ds_m"],
         dtheta=math.radians(g["dtheta_deg"]), max_half_width=g["max_half_width_m"],
         tangential=None if g["tangential"] == "default" else g["tangential"],
         material=Material(g["young_modulus_Pa"], g["poisson_ratio"], g["shear_modulus_Pa"]))

@@ -89,7 +89,7 @@ def static_batch(
     **Arguments:**
 
     - `model`, `geometry`, `track`: as for `contact.static_contact` (`model.method`, `ds`,
-      `dtheta`, `kp_scaling`, `tangential` are shared by the batch).
+      `dtheta`, `kp_scaling`, `kp_quadrature`, `tangential` are shared by the batch).
     - `shift` [m], `yaw` [rad], `vertical_load` [N per wheel] (B,) (scalars broadcast).
     - `epsilon`, `friction`: per-case KP scaling and mu (B,); default the model's.
     - `speed` V [m/s] (B,) or scalar; the axle spins at V / r0 (free rolling).
