@@ -178,3 +178,23 @@ for ax, name in zip(axes, LOADS):
 fig.suptitle(f"S1002 / UIC50 1:20, right tread; KP with Δs = {DS * 1e3:.1f} mm, "
              f"Δθ = {DTHETA_DEG:.0f}°")
 fig.savefig(OUT / "02_patches.png", dpi=100)
+
+# %% [markdown]
+# ## The quadrature of the KP force
+#
+# Eq. 49 sums eq. 48 over a polar grid (Δθ, Δr = Δs). `kp_quadrature="strips"` (an
+# extension) integrates eq. 48 exactly over x on every strip (π x_L²/4 and complete elliptic
+# integrals) and leaves only the integral over y: no Δθ, a second-order error in Δs and a
+# third of the time. On the vehicle-load patch above, against the polar grid refined to
+# 0.5° and Δs / 10:
+
+# %%
+patch = solutions["vehicle", "KP"].result.patch
+reference = wr.kp_normal_force(patch, material, dtheta=math.radians(0.5), dr=DS / 10).force
+reference = float(np.asarray(reference)[RIGHT, TREAD])
+for label, options in (("eq. 49, 10°", {"dtheta": math.radians(10.0)}),
+                       ("eq. 49, 5°", {"dtheta": math.radians(5.0)}),
+                       ("eq. 49, 2.5°", {"dtheta": math.radians(2.5)}),
+                       ("strips", {"quadrature": "strips"})):
+    force = float(np.asarray(wr.kp_normal_force(patch, material, **options).force)[RIGHT, TREAD])
+    print(f"{label:>13}: N = {force:9.1f} N, {force / reference - 1:+.1e} from the refined grid")
