@@ -78,6 +78,32 @@ def test_a_later_process_calls_the_stored_program_without_tracing(folder):
     assert TRACES == [3, 2, 3] and len(entries(folder)) == 3
 
 
+def test_a_function_keeps_its_most_recently_used_entries(folder, monkeypatch):
+    """Beyond `MAX_ENTRIES` entries of one function, storing a new one deletes the least
+    recently used; reading an entry counts as a use."""
+    import os
+
+    from wheelrail_jax import _stored
+
+    monkeypatch.setattr(_stored, "MAX_ENTRIES", 3)
+    params, _ = inputs()
+    paths = []
+    for n in range(3):
+        stored_jit(make_scaled())(params, jnp.ones(n + 1), 3)
+        (new,) = set(entries(folder)) - set(paths)
+        paths.append(new)
+    for age, path in enumerate(paths):
+        os.utime(path, (1e9 + age, 1e9 + age))  # oldest: the first shape
+    first = paths[0]
+    stored_jit(make_scaled())(params, jnp.ones(1), 3)  # read back: now the newest
+    assert first.stat().st_mtime > 1e9 + 10
+    TRACES.clear()
+    stored_jit(make_scaled())(params, jnp.ones(4), 3)  # a fourth shape: one entry goes
+    assert len(entries(folder)) == 3 and first in entries(folder)
+    stored_jit(make_scaled())(params, jnp.ones(2), 3)  # the least recently used was traced
+    assert TRACES == [3, 3]
+
+
 @pytest.mark.parametrize("damage", [b"", b"not a pickle", None])
 def test_a_damaged_or_mismatched_entry_is_traced_again_and_rewritten(folder, damage):
     params, x = inputs()

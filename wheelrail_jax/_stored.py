@@ -13,7 +13,10 @@ program.
 An entry is a pickle of a dict: the key's text (checked on reading, so that a hash
 collision or a stale file is only a miss), the pickled `jax.export.Exported` without its
 VJP (stored programs serve concrete calls, never differentiated ones) and, pickled apart,
-the output treedef with the output leaves that are not arrays. Equinox modules flatten
+the output treedef with the output leaves that are not arrays. Each function keeps its
+`MAX_ENTRIES` most recently used entries (a read refreshes an entry's time; older ones are
+deleted when a new one is stored), so that a folder does not grow with every source
+change or input shape. Equinox modules flatten
 with a sentinel for absent wrapper fields that is compared by identity, so it is pickled
 by reference; an output structure that does not survive pickling unchanged is not stored.
 
@@ -45,7 +48,7 @@ from jax import export
 from ._checks import is_concrete
 from .compilation import stored_programs_dir
 
-__all__ = ["prefetch", "stored_jit"]
+__all__ = ["MAX_ENTRIES", "prefetch", "stored_jit"]
 
 _FORMAT = 2
 # Distributions whose code is traced into the programs (their versions enter the key).
@@ -56,6 +59,8 @@ _TRACE_SETTINGS = ("jax_enable_x64", "jax_default_matmul_precision",
                    "jax_numpy_dtype_promotion", "jax_numpy_rank_promotion")
 _EQX_MISSING_ID = "equinox-missing"
 _UNEXPORTABLE = "unexportable"
+# Entries kept per function (module docstring).
+MAX_ENTRIES = 16
 # GIL switch interval [s] while a prefetch runs (`prefetch`).
 _PREFETCH_SWITCH_INTERVAL = 1e-4
 # name -> (pointer file, (key, future of the compiled program, outputs pickle) or None),
@@ -195,6 +200,22 @@ def _write(path: pathlib.Path, key: str, exported, outputs) -> None:
     if same:
         entry = {"key": key, "exported": exported_data, "outputs": outputs_data}
         _replace_file(path, pickle.dumps(entry))
+        _prune(path)
+
+
+def _prune(path: pathlib.Path) -> None:
+    """Delete the entries of `path`'s function beyond the `MAX_ENTRIES` most recently used
+    (best effort: another process may be reading or deleting them too)."""
+    function = path.name.rsplit("-", 1)[0]
+    try:
+        found = [(p.stat().st_mtime, p) for p in path.parent.glob(f"{function}-*.pkl")]
+    except OSError:
+        return
+    for _, old in sorted(found, reverse=True)[MAX_ENTRIES:]:
+        try:
+            old.unlink()
+        except OSError:
+            pass
 
 
 def _export(fn, leaves, in_tree, array_index):
@@ -233,9 +254,14 @@ def _load(path: pathlib.Path, key: str):
     if entry is None or entry["key"] != key:
         return None
     try:
-        return _lower(pickle.loads(entry["exported"])).compile(), _loads(entry["outputs"])
+        program = _lower(pickle.loads(entry["exported"])).compile(), _loads(entry["outputs"])
     except Exception:  # a damaged program: traced and stored again
         return None
+    try:
+        os.utime(path)  # recently used: kept by `_prune`
+    except OSError:
+        pass
+    return program
 
 
 def _run(program, arrays):

@@ -42,6 +42,8 @@ above (`wheelrail_jax._stored`):
 - `wheelrail static --vertical-load` also starts reading the program of its last run with
   the same options in a background thread while it builds the profiles: deserialising the
   non-Hertzian solve's executable takes about 2 s.
+- Each function keeps its 16 most recently used entries (`_stored.MAX_ENTRIES`); older
+  ones are deleted when a new one is stored.
 - `--no-cache` and `WHEELRAIL_NO_COMPILATION_CACHE=1` switch stored programs off too.
 - Entries are pickles (JAX's own serialisation needs the optional `flatbuffers` package):
   like the compiled programs beside them they are code, so the folder must be the user's
