@@ -99,7 +99,8 @@ def contact_model(scenario: Scenario) -> ContactModel:
                         shear_modulus=c.shear_modulus_pa)
     return ContactModel(
         method=c.method, material=material, friction=c.friction, epsilon=c.epsilon,
-        kp_scaling=c.kp_scaling, kp_quadrature=c.kp_quadrature, ds=c.ds_m, dtheta=math.radians(c.dtheta_deg),
+        kp_scaling=c.kp_scaling, kp_quadrature=c.kp_quadrature, ds=c.ds_m,
+        dtheta=math.radians(c.dtheta_deg),
         strip_window=DEFAULT_WINDOW if DEFAULT_WINDOW >= MIN_WINDOW_STRIPS * c.ds_m else None,
         restitution=c.restitution, damping_law=c.damping_law,
     )
