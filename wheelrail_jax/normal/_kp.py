@@ -61,6 +61,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from .._safe import safe_ratio
 from ..materials import Material
 from ..patch import (
     DEFAULT_EPSILON,
@@ -178,10 +179,6 @@ def _polar_integrals(patch: KPPatch, dtheta: float, dr: float, max_radius: float
     return tuple(v.reshape(batch) for v in (numerator, denominator, radial_truncation))
 
 
-def _safe_ratio(numerator, denominator, valid):
-    return jnp.where(valid, numerator / jnp.where(valid, denominator, 1.0), 0.0)
-
-
 # Gauss-Legendre nodes and weights on [0, 1] for -ln|y| on intervals away from Q.
 _GAUSS_NODES = (0.5 - 0.5 * math.sqrt(0.6), 0.5, 0.5 + 0.5 * math.sqrt(0.6))
 _GAUSS_WEIGHTS = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
@@ -202,7 +199,7 @@ def _strip_integrals(patch: KPPatch):
     q_a, q_b = q[..., :-1], q[..., 1:]
     pos_a, pos_b = q_a > 0.0, q_b > 0.0
     # the part of each interval where q > 0, with q linear from q_0 at y_0 to q_1 at y_1
-    crossing = y_a + ds * _safe_ratio(q_a, q_a - q_b, pos_a ^ pos_b)
+    crossing = y_a + ds * safe_ratio(q_a, q_a - q_b, pos_a ^ pos_b)
     y_0 = jnp.where(pos_a, y_a, crossing)
     y_1 = jnp.where(pos_b, y_a + ds, crossing)
     q_0 = jnp.where(pos_a, q_a, 0.0)
@@ -212,7 +209,7 @@ def _strip_integrals(patch: KPPatch):
     present = total > 0.0
     moment_0 = 0.5 * length * total
     # centroid of q on the interval, and q there
-    fraction = _safe_ratio(q_0 + 2.0 * q_1, 3.0 * total, present)
+    fraction = safe_ratio(q_0 + 2.0 * q_1, 3.0 * total, present)
     y_bar = jnp.where(present, y_0 + fraction * length, 1.0)
     q_bar = jnp.where(present, q_0 + (q_1 - q_0) * fraction, 1.0)
     s_bar = jnp.abs(y_bar)
@@ -233,7 +230,7 @@ def _strip_integrals(patch: KPPatch):
         log_g = jnp.log(jnp.where(y_g > 0.0, y_g, 1.0))
         away = away - weight * (q_0 + node * (q_1 - q_0)) * log_g
     touches_q = at_q_low | (jnp.arange(m - 1) == centre)
-    log_moment = jnp.where(touches_q, jnp.where(far, at_q, 0.0), away * length)
+    log_moment = jnp.where(touches_q, at_q, away * length)
     pieces = jnp.where(present, regular * moment_0 + log_moment / c_bar, 0.0)
     return 0.25 * jnp.pi * jnp.sum(moment_0, axis=-1), jnp.sum(pieces, axis=-1)
 

@@ -37,6 +37,7 @@ import numpy as np
 
 from ._kalker import kalker_coefficients
 from .._checks import check_range, is_concrete
+from .._safe import safe_ratio, safe_sqrt
 
 __all__ = ["Polach", "polach"]
 
@@ -52,11 +53,6 @@ def _bounded_creepages(xi, eta, phi, a):
     return xi * scale, eta * scale, phi * scale
 
 
-def _safe_sqrt(u):
-    positive = u > 0.0
-    return jnp.where(positive, jnp.sqrt(jnp.where(positive, u, 1.0)), 0.0)
-
-
 def _safe_hypot(x, y):
     """sqrt(x^2 + y^2) without overflow for any finite x, y; gradient 0 at the origin."""
     m = jnp.maximum(jnp.abs(x), jnp.abs(y))
@@ -64,11 +60,6 @@ def _safe_hypot(x, y):
     m_s = jnp.where(nonzero, m, 1.0)
     u = jnp.where(nonzero, (x / m_s) ** 2 + (y / m_s) ** 2, 1.0)  # >= 1 where used
     return jnp.where(nonzero, m_s * jnp.sqrt(u), 0.0)
-
-
-def _safe_ratio(num, den, default):
-    nonzero = den != 0.0
-    return jnp.where(nonzero, num / jnp.where(nonzero, den, 1.0), default)
 
 
 def _arctan_over(z):
@@ -178,12 +169,12 @@ def _polach_forces(self, a, b, q, xi, eta, phi, mu0, g, poisson_ratio, speed):
     xi, eta, phi = _bounded_creepages(xi, eta, phi, a_s)
     c11, c22, c23, _ = kalker_coefficients(a_s / b_s, poisson_ratio)
 
-    s = _safe_sqrt(xi**2 + eta**2)
-    norm = _safe_sqrt((c11 * xi) ** 2 + (c22 * eta) ** 2)
+    s = safe_sqrt(xi**2 + eta**2)
+    norm = safe_sqrt((c11 * xi) ** 2 + (c22 * eta) ** 2)
     # At s = 0, c_jj is the limit along the direction of each force component, so that
     # the Jacobian at zero creepage is Kalker's (c11 for Fx, c22 for Fy).
-    c_jj_x = _safe_ratio(norm, s, c11)
-    c_jj_y = _safe_ratio(norm, s, c22)
+    c_jj_x = safe_ratio(norm, s, default=c11)
+    c_jj_y = safe_ratio(norm, s, default=c22)
     s_yc, s_c = self.modified_creepage(xi, eta, phi, a_s)
     mu_eff = self.friction_coefficient(mu0, s_c, speed)
     q_mu = jnp.where(active, q * mu_eff, 1.0)
@@ -204,7 +195,7 @@ def _polach_forces(self, a, b, q, xi, eta, phi, mu0, g, poisson_ratio, speed):
             q_mu * spin_factor
         )
         # F_yS = -(9/16) a Q mu K_M K_S phi / s_C with K_M = |eps_M| * shape_M.
-        direction = _safe_ratio(jnp.abs(s_yc), s_c, 1.0)
+        direction = safe_ratio(jnp.abs(s_yc), s_c, default=1.0)
         f_ys = -1.5 * g * (a_s * b_s) ** 1.5 * c23 * phi * _spin_shape(eps_m) * direction
         fy = fy + f_ys
     zero = jnp.zeros_like(fx)
