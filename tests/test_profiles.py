@@ -143,6 +143,16 @@ def test_split_parts_coincide_with_s1002_away_from_transition(split):
     assert tread_error.max() < 1 * UM and flange_error.max() < 1 * UM
 
 
+def test_split_parts_have_no_near_duplicate_knots(split):
+    # A knot doubled to within round-off (once 1.4e-14 m apart at the tread's ramp end)
+    # gives an interval with c3 ~ 1e13 and makes the spline ring around it; the finest
+    # intended spacing is the ramps' 20 um.
+    for part in (split.tread, split.flange):
+        spacing = np.diff(np.asarray(part.spline.x))
+        assert spacing.min() > 10 * UM, part.name
+        assert np.abs(np.asarray(part.rows)[:, 1]).max() < 1e8, part.name
+
+
 def test_split_parts_are_convex_in_the_contact_sense(split):
     # z down, wheel material at z < z(y): convex where z'' <= 0.
     y = np.linspace(split.flange.y_min, split.flange.y_max, 200_001)
@@ -357,6 +367,25 @@ def test_numpy_evaluation_matches_jax(split):
         assert y_knots.shape == z_knots.shape
         np.testing.assert_allclose(z_knots, np.asarray(profile.spline(jnp.asarray(y_knots))),
                                    atol=1e-15)
+
+
+def test_evaluation_tables_are_built_once_not_in_traced_code(split):
+    """The spline's coefficient rows and interval table are arrays of the `Profile` (and
+    the stacked zones of `WheelsetGeometry`): a traced evaluation only gathers from them.
+    Rebuilt inside a compiled loop, they were copied at every evaluation (issue 12: a
+    third of the non-Hertzian pipeline's time)."""
+    from wheelrail_jax.geometry import WheelsetGeometry, profile_values
+
+    geometry = WheelsetGeometry.build(split[:2])
+    zones = geometry.stacked_zones
+    np.testing.assert_array_equal(zones.rows[0, : split.tread.rows.shape[0]], split.tread.rows)
+    y = jnp.linspace(-0.01, 0.01, 5)
+    for traced in (lambda y: split.tread.z_and_slope(y),
+                   lambda y: profile_values(split.flange, y),
+                   lambda y: jax.vmap(lambda zone: profile_values(zone, y))(zones)):
+        primitives = {e.primitive.name for e in jax.make_jaxpr(traced)(y).jaxpr.eqns}
+        assert "gather" in primitives
+        assert not primitives & {"concatenate", "transpose"}, primitives
 
 
 def test_fused_value_and_slope_match_the_separate_calls(split):

@@ -46,7 +46,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from .geometry import (StackedSplines, WheelsetGeometry, WheelsetState, _rx, _rz, profile_values,
+from .geometry import (WheelsetGeometry, WheelsetState, _rx, _rz, profile_values,
                        rail_surface, wheel_surface)
 from .track import SIDE_SIGNS, RailDatabase
 
@@ -362,7 +362,7 @@ def _per_side_and_zone(geometry, fn, *slot_args):
     """`fn(zone, side, sign, *slot_args[side, zone])` over sides and zones, one `vmap` each
     (the zones as `StackedSplines`): leading axes (2, n_zones); `slot_args` have leading
     axes (2, n_zones)."""
-    zones = StackedSplines.stack(geometry.wheel_zones)
+    zones = geometry.stacked_zones
 
     def per_side(side, sign, *side_args):
         return jax.vmap(lambda zone, *a: fn(zone, side, sign, *a))(zones, *side_args)

@@ -76,6 +76,8 @@ class WheelsetGeometry(eqx.Module):
       `(tread, flange)` from `split_tread_flange`, or a single full profile. Both wheels
       use the same profiles (mirrored on the left).
     - `zone_names`: static labels of the zones.
+    - `stacked_zones`: the zones' splines stacked for the contact search
+      (`StackedSplines`), built once by `build`.
 
     Build with `WheelsetGeometry.build`, which validates.
     """
@@ -83,6 +85,7 @@ class WheelsetGeometry(eqx.Module):
     nominal_radius: jax.Array
     profile_distance: jax.Array
     wheel_zones: tuple
+    stacked_zones: "StackedSplines"
     zone_names: tuple = eqx.field(static=True)
 
     @classmethod
@@ -127,6 +130,7 @@ class WheelsetGeometry(eqx.Module):
             nominal_radius=jnp.asarray(float(nominal_radius)),
             profile_distance=jnp.asarray(float(profile_distance)),
             wheel_zones=wheel_zones,
+            stacked_zones=StackedSplines.stack(wheel_zones),
             zone_names=zone_names,
         )
 
@@ -225,29 +229,29 @@ class StackedSplines(eqx.Module):
 
     @classmethod
     def stack(cls, profiles) -> "StackedSplines":
-        """Stack `profiles` (a sequence of `Profile`); differentiable in their splines."""
-        size = max(p.spline.x.shape[0] for p in profiles) - 1
+        """Stack `profiles` (a sequence of `Profile`) with NumPy, outside any trace: a
+        stack built inside a compiled loop would be copied at every evaluation."""
+        size = max(p.rows.shape[0] for p in profiles)
         count = max(len(p.interval_start) for p in profiles)
         span = max(p.interval_span for p in profiles)
 
         def padded(p):
-            rows = p.coefficient_rows()
+            rows = np.asarray(p.rows)
             # Padding intervals start beyond y_max, where no clipped argument reaches them.
-            extra = jnp.zeros((size - rows.shape[0], 5)).at[:, 0].set(
-                p.y_max + 1.0 + jnp.arange(size - rows.shape[0], dtype=float))
+            extra = np.zeros((size - rows.shape[0], 5))
+            extra[:, 0] = p.y_max + 1.0 + np.arange(size - rows.shape[0])
             # Padding buckets repeat the last one, which y_max can reach.
             start = np.full(count, p.interval_start[-1], np.int64)
             start[:len(p.interval_start)] = p.interval_start
-            return (jnp.concatenate([rows, extra]),
-                    bucket_rows(p.spline.x, start, span))
+            return np.concatenate([rows, extra]), bucket_rows(np.asarray(p.spline.x), start, span)
 
         rows, buckets = zip(*(padded(p) for p in profiles))
         return cls(
-            rows=jnp.stack(rows),
+            rows=jnp.asarray(np.stack(rows)),
             y_min=jnp.asarray([p.y_min for p in profiles]),
             y_max=jnp.asarray([p.y_max for p in profiles]),
-            last=jnp.asarray([p.spline.x.shape[0] - 2 for p in profiles]),
-            buckets=jnp.stack(buckets),
+            last=jnp.asarray([p.rows.shape[0] - 1 for p in profiles]),
+            buckets=jnp.asarray(np.stack(buckets)),
             interval_step=jnp.asarray([p.interval_step for p in profiles]),
         )
 

@@ -55,11 +55,13 @@ it is continuous and continuously differentiable when a strip enters or leaves t
 
 from __future__ import annotations
 
+import functools
 import math
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from .._safe import safe_ratio
 from ..materials import Material
@@ -179,18 +181,55 @@ def _polar_integrals(patch: KPPatch, dtheta: float, dr: float, max_radius: float
     return tuple(v.reshape(batch) for v in (numerator, denominator, radial_truncation))
 
 
-# Gauss-Legendre nodes and weights on [0, 1] for -ln|y| on intervals away from Q.
+# Gauss-Legendre nodes and weights on [0, 1] for -ln|y| on an edge interval away from Q.
 _GAUSS_NODES = (0.5 - 0.5 * math.sqrt(0.6), 0.5, 0.5 + 0.5 * math.sqrt(0.6))
 _GAUSS_WEIGHTS = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
+
+
+@functools.cache
+def _log_weights(intervals: int, ds: float):
+    """Weights (w_a, w_b) with int q (-ln|y|) dy = q_a w_a + q_b w_b on every strip interval
+    [y_a, y_a + ds] of the grid (y = 0 at node `intervals // 2`), q linear from q_a to q_b:
+    in closed form on the two intervals that end at Q, by 30-point Gauss-Legendre (exact to
+    round-off: -ln|y| is smooth there) on the others. NumPy arrays of shape (intervals,)."""
+    centre = intervals // 2
+    y_a = (np.arange(intervals) - centre) * ds
+    nodes, weights = np.polynomial.legendre.leggauss(30)
+    t, w = 0.5 * (nodes + 1.0), 0.5 * weights
+    y = np.abs(y_a[:, None] + ds * t)
+    log = -np.log(np.where(y > 0.0, y, 1.0))
+    w_a, w_b = ds * (log * (1.0 - t)) @ w, ds * (log * t) @ w
+    near, far = ds * (0.75 - 0.5 * math.log(ds)), ds * (0.25 - 0.5 * math.log(ds))
+    w_a[centre], w_b[centre] = near, far  # [0, ds]: Q at its start
+    w_a[centre - 1], w_b[centre - 1] = far, near  # [-ds, 0]: Q at its end
+    return w_a, w_b
+
+
+def _edge_log_moment(q_inner, s_inner, s_cross):
+    """int q (-ln s) ds over an edge interval, q falling linearly from `q_inner` at
+    s = `s_inner` to 0 at the limiting point s = `s_cross` > s_inner (s = |y|): in closed
+    form where the interval starts at Q, by three Gauss points elsewhere."""
+    length = s_cross - s_inner
+    at_q = s_inner == 0.0
+    safe_cross = jnp.where(s_cross > 0.0, s_cross, 1.0)
+    closed = q_inner * s_cross * (0.75 - 0.5 * jnp.log(safe_cross))
+    gauss = 0.0
+    for node, weight in zip(_GAUSS_NODES, _GAUSS_WEIGHTS):
+        s = s_inner + node * length
+        gauss = gauss - weight * (1.0 - node) * jnp.log(jnp.where(s > 0.0, s, 1.0))
+    return jnp.where(at_q, closed, q_inner * length * gauss)
 
 
 def _strip_integrals(patch: KPPatch):
     """Numerator and denominator of eq. 48 by the strip quadrature (module docstring), for
     patches with any leading batch axes; the strip grid has y = 0 at its centre node.
 
-    On the two intervals that end at Q, int q (-ln|y|) dy is exact; on the others -ln|y|
-    is smooth (|y| >= Delta s) and three Gauss points suffice. Every expression stays
-    well conditioned when the positive part of an interval shrinks to nothing."""
+    On every interval whose two nodes are in the patch, int q (-ln|y|) dy is a constant
+    weighting of the nodes' q (`_log_weights`). The patch has one edge interval on each
+    side at most (its x_L^2 is positive only on the strip run containing Q): those two are
+    integrated per contact (`_edge_log_moment`), so no logarithm is taken per interval but
+    the regular part's. Every expression stays well conditioned when the positive part of
+    an interval shrinks to nothing."""
     q = patch.x_lead_sq
     ds = patch.ds
     m = q.shape[-1]
@@ -198,8 +237,9 @@ def _strip_integrals(patch: KPPatch):
     y_a = (jnp.arange(m - 1) - centre) * ds
     q_a, q_b = q[..., :-1], q[..., 1:]
     pos_a, pos_b = q_a > 0.0, q_b > 0.0
+    edge = pos_a ^ pos_b
     # the part of each interval where q > 0, with q linear from q_0 at y_0 to q_1 at y_1
-    crossing = y_a + ds * safe_ratio(q_a, q_a - q_b, pos_a ^ pos_b)
+    crossing = y_a + ds * safe_ratio(q_a, q_a - q_b, edge)
     y_0 = jnp.where(pos_a, y_a, crossing)
     y_1 = jnp.where(pos_b, y_a + ds, crossing)
     q_0 = jnp.where(pos_a, q_a, 0.0)
@@ -216,23 +256,19 @@ def _strip_integrals(patch: KPPatch):
     c_bar = jnp.sqrt(q_bar + s_bar**2)
     big_k, s1 = elliptic_k_and_s1(s_bar / c_bar, _STRIP_AGM_STEPS)
     regular = (big_k * s1 + jnp.log(s_bar)) / c_bar
-    # int q (-ln|y|) dy: at Q in closed form (s = |y| from 0 to the far end), else Gauss
-    at_q_low = jnp.arange(m - 1) == centre - 1  # interval [-ds, 0]
-    q_near = jnp.where(at_q_low, q_1, q_0)
-    q_far = jnp.where(at_q_low, q_0, q_1)
-    s_far = jnp.abs(jnp.where(at_q_low, y_0, y_1))
-    far = s_far > 0.0
-    log_far = jnp.log(jnp.where(far, s_far, 1.0))
-    at_q = s_far * (q_near * (0.75 - 0.5 * log_far) + q_far * (0.25 - 0.5 * log_far))
-    away = 0.0
-    for node, weight in zip(_GAUSS_NODES, _GAUSS_WEIGHTS):
-        y_g = jnp.abs(y_0 + node * length)
-        log_g = jnp.log(jnp.where(y_g > 0.0, y_g, 1.0))
-        away = away - weight * (q_0 + node * (q_1 - q_0)) * log_g
-    touches_q = at_q_low | (jnp.arange(m - 1) == centre)
-    log_moment = jnp.where(touches_q, at_q, away * length)
-    pieces = jnp.where(present, regular * moment_0 + log_moment / c_bar, 0.0)
-    return 0.25 * jnp.pi * jnp.sum(moment_0, axis=-1), jnp.sum(pieces, axis=-1)
+    w_a, w_b = _log_weights(m - 1, ds)
+    log_full = jnp.where(pos_a & pos_b, q_a * w_a + q_b * w_b, 0.0)
+    inv_c = jnp.where(present, 1.0 / c_bar, 0.0)
+    denominator = jnp.sum(regular * moment_0 + log_full * inv_c, axis=-1)
+    # the edge intervals, one per side: the inner node's q and |y|, the limiting point, 1/c
+    q_inner = jnp.where(pos_a, q_a, q_b)
+    s_inner = jnp.abs(jnp.where(pos_a, y_a, y_a + ds))
+    for side in (jnp.arange(m - 1) < centre, jnp.arange(m - 1) >= centre):
+        mask = edge & side
+        pick = lambda v, mask=mask: jnp.sum(jnp.where(mask, v, 0.0), axis=-1)  # noqa: E731
+        moment = _edge_log_moment(pick(q_inner), pick(s_inner), pick(jnp.abs(crossing)))
+        denominator = denominator + moment * pick(inv_c)
+    return 0.25 * jnp.pi * jnp.sum(moment_0, axis=-1), denominator
 
 
 def _quadrature_name(quadrature: str) -> str:

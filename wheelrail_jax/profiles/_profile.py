@@ -6,6 +6,7 @@ from typing import Literal
 
 import equinox as eqx
 import interpax
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -38,10 +39,17 @@ class Profile(eqx.Module):
     finite; `contains(y)` tells whether a point is on the real profile.
 
     Build with `Profile.from_points`, which validates; the fields are the spline, its
-    domain and an interval table (`interval`).
+    domain, and two tables derived from the spline once, at construction, so that a
+    compiled program gathers from them instead of rebuilding them at every evaluation
+    (inside a simulation's loop XLA does not hoist that copy out of a `lax.cond`; it cost
+    about 8 us per profile evaluation site on the CPU): `rows`, the spline's intervals as
+    rows `[x_i, c3, c2, c1, c0]` (`coefficient_rows`), and `buckets`, the interval table of
+    `interval` (`bucket_rows`).
     """
 
     spline: interpax.CubicSpline
+    rows: jax.Array
+    buckets: jax.Array
     y_min: float = eqx.field(static=True)
     y_max: float = eqx.field(static=True)
     kind: str = eqx.field(static=True)
@@ -104,8 +112,11 @@ class Profile(eqx.Module):
             )
         spline = interpax.CubicSpline(jnp.asarray(y), jnp.asarray(z), bc_type="not-a-knot")
         start, step, span = _interval_table(y)
-        return cls(spline=spline, y_min=float(y[0]), y_max=float(y[-1]), kind=kind,
-                   interval_start=start, interval_step=step, interval_span=span, name=name)
+        knots = np.asarray(spline.x)
+        return cls(spline=spline, rows=jnp.asarray(coefficient_rows(knots, np.asarray(spline.c))),
+                   buckets=jnp.asarray(bucket_rows(knots, start, span)), y_min=float(y[0]),
+                   y_max=float(y[-1]), kind=kind, interval_start=start, interval_step=step,
+                   interval_span=span, name=name)
 
     def interval(self, y_clipped):
         """Index i of the spline interval `[x_i, x_i+1)` holding `y_clipped` (in `[y_min,
@@ -114,16 +125,12 @@ class Profile(eqx.Module):
         most `interval_span` comparisons with the following knots. No search loop: on the
         CPU a binary search is a loop of small kernels, and the contact search and the
         strip solver look up an interval at every Newton step."""
-        return table_interval(self.bucket_rows(), self.y_min, self.interval_step, y_clipped,
-                              self.spline.x.shape[0] - 2)
-
-    def bucket_rows(self):
-        """The bucket table of `interval` as rows (`bucket_rows`)."""
-        return bucket_rows(self.spline.x, self.interval_start, self.interval_span)
+        return table_interval(self.buckets, self.y_min, self.interval_step, y_clipped,
+                              self.rows.shape[0] - 1)
 
     def coefficient_rows(self):
-        """The spline's intervals as rows `[x_i, c3, c2, c1, c0]` (`coefficient_rows`)."""
-        return coefficient_rows(self.spline.x, self.spline.c)
+        """The spline's intervals as rows `[x_i, c3, c2, c1, c0]` (the `rows` field)."""
+        return self.rows
 
     @property
     def knots(self) -> tuple[np.ndarray, np.ndarray]:
@@ -134,11 +141,11 @@ class Profile(eqx.Module):
     def _numpy_eval(self, y, nu: int = 0) -> np.ndarray:
         """NumPy evaluation of z (nu=0), dz (1) or d2z (2) with the same end extension as
         the JAX methods; for construction code that must not trace or compile."""
-        x, c = np.asarray(self.spline.x), np.asarray(self.spline.c)
+        x = np.asarray(self.spline.x)
         y = np.asarray(y, dtype=np.float64)
         yc = np.clip(y, self.y_min, self.y_max)
         i = np.clip(np.searchsorted(x, yc) - 1, 0, x.size - 2)
-        value, slope, curvature = cubic_values(np.concatenate([x[:-1, None], c.T], axis=1), i, yc)
+        value, slope, curvature = cubic_values(np.asarray(self.rows), i, yc)
         if nu == 0:
             return value + slope * (y - yc)
         if nu == 1:
@@ -217,19 +224,19 @@ def bucket_rows(knots, interval_start, span: int):
     the interval at each bucket's left edge (as a float, exact) and the knots that may
     follow it within the bucket, so that a lookup gathers one contiguous row (separate
     gathers of the start and of each knot cost 1.7x the time on the CPU). `knots` (K,)
-    [m], `interval_start` (buckets,) int (static), `span` (static); shape
-    `(buckets, 1 + span)`."""
+    [m], `interval_start` (buckets,) int, `span`, all NumPy or Python values; a NumPy
+    array of shape `(buckets, 1 + span)`."""
     start = np.asarray(interval_start, dtype=np.int64)
     following = np.minimum(start[:, None] + np.arange(1, span + 1), knots.shape[-1] - 1)
-    return jnp.concatenate([jnp.asarray(start, dtype=knots.dtype)[:, None], knots[following]],
-                           axis=1)
+    return np.concatenate([start.astype(np.float64)[:, None], np.asarray(knots)[following]],
+                          axis=1)
 
 
 def coefficient_rows(knots, coef):
     """The spline's intervals as rows `[x_i, c3, c2, c1, c0]` (highest power first),
-    shape `(K - 1, 5)`, from the knots (K,) and interpax's coefficients (4, K - 1): one
-    contiguous row per evaluation (`cubic_values`)."""
-    return jnp.concatenate([knots[:-1, None], coef.T], axis=1)
+    shape `(K - 1, 5)`, from the knots (K,) and interpax's coefficients (4, K - 1) as NumPy
+    arrays: one contiguous row per evaluation (`cubic_values`)."""
+    return np.concatenate([np.asarray(knots)[:-1, None], np.asarray(coef).T], axis=1)
 
 
 def cubic_values(rows, i, y_clipped):

@@ -102,15 +102,18 @@ def _part(wheel: Profile, junction: float, direction: int, far_end: float, name:
     from `junction` to `far_end`."""
     y_knots, _ = wheel.knots
     # Fine knots within _RAMP on both sides of the junction replace the wheel's own there
-    # (nearly coincident knots would make the spline ring).
-    keep = (y_knots - junction) * direction < -_RAMP
+    # (nearly coincident knots would make the spline ring); the margin keeps a knot that
+    # lies on the ramp's end to within round-off from doubling its last fine knot.
+    margin = 0.5 * _FINE_SPACING
+    keep = (y_knots - junction) * direction < -_RAMP - margin
     fine = _FINE_SPACING * np.arange(int(round(_RAMP / _FINE_SPACING)) + 1)
     y_kept = np.concatenate([y_knots[keep], junction - direction * fine[1:]])
     y_kept = y_kept[(y_kept >= wheel.y_min) & (y_kept <= wheel.y_max)]
     lo, hi = sorted((junction, far_end))
     n_line = max(int(math.ceil((hi - lo) / _LINE_SPACING)), 1)
     y_ext = np.linspace(lo, hi, n_line + 1)
-    y_ext = np.concatenate([y_ext[np.abs(y_ext - junction) > _RAMP], junction + direction * fine])
+    y_ext = np.concatenate([y_ext[np.abs(y_ext - junction) > _RAMP + margin],
+                            junction + direction * fine])
     y_ext = y_ext[(y_ext >= lo) & (y_ext <= hi)]
     z0, s0, k0 = (float(wheel._numpy_eval(junction, nu)) for nu in (0, 1, 2))
     y = np.concatenate([y_kept, y_ext])
