@@ -85,6 +85,21 @@ def test_truncated_at_the_array_edge_and_second_lobe_excluded():
     assert not bool(jnp.any(ext.inside & (y > 1e-3)))
     # the continued interpenetration is non-positive beyond the edges
     assert bool(jnp.all(jnp.where(ext.inside, True, ext.interpenetration <= 0)))
+    # ... and on the two strips after each edge (the only ones an interpolation with a
+    # point of the patch reaches) it is the running minimum outwards of h
+    h = np.asarray(5e-6 - g)
+    n = (y.shape[0] - 1) // 2
+    continued = np.asarray(ext.interpenetration)
+    for side in (slice(n, None), slice(n, None, -1)):
+        running = np.minimum.accumulate(h[side])
+        first_out = int(np.argmax(h[side] <= 0))
+        np.testing.assert_array_equal(continued[side][first_out:first_out + 2],
+                                      running[first_out:first_out + 2])
+    # the interpolant is positive exactly between the limiting points
+    fine = np.linspace(float(y[0]), float(y[-1]), 40_001)
+    positive = fine[np.interp(fine, np.asarray(y), continued) > 0]
+    assert positive.min() == pytest.approx(float(ext.y_lower), abs=1e-7)
+    assert positive.max() == pytest.approx(float(ext.y_upper), abs=1e-7)
 
 
 def test_no_contact_is_empty():

@@ -230,10 +230,12 @@ def _one_side(h, y, ds, limiting: bool):
     edge = y[last] + step * frac if limiting else y[last]
     edge = jnp.where(count > 0, edge, 0.0)
     if limiting:
-        # Outside the patch, the running minimum outwards keeps the interpolant non-positive
-        # beyond the limiting point and changes continuously when a strip enters or leaves
-        # (an associative scan: XLA:CPU lowers lax.cummin to a quadratic reduce-window).
-        continued = jnp.where(inside, h, jax.lax.associative_scan(jnp.minimum, h))
+        # Outside the patch, min(h, h at the first strip out) keeps the interpolant
+        # non-positive beyond the limiting point; it equals the running minimum outwards on
+        # the two strips after the patch, the only ones an interpolation with a point of the
+        # patch reaches (strip intervals, or polar radii Delta r <= Delta s apart), so the
+        # patch, its force and their derivatives change continuously when a strip enters.
+        continued = jnp.where(inside, h, jnp.minimum(h, jnp.minimum(h_out, 0.0)))
     else:
         continued = jnp.where(inside, h, _CUT_OFF)
     return inside, continued, edge, truncated & (count > 0)
