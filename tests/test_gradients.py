@@ -88,7 +88,8 @@ def _central(f, p0):
 # The load balance holds the normal force near the load: its sensitivities are small (a
 # 1e-7 m shift step moves it by 5e-4 N), and the reported results are those of the Newton
 # iterate one sub-tolerance step before the solution, so the central differences of N
-# resolve its derivatives only to about 1e-3 (measured: 3e-4 for epsilon, 4e-5 for dy).
+# resolve its derivatives only to about 1e-3 (measured: 4e-5 for dy; for epsilon see
+# NORMAL_FORCE_EPSILON_STEP).
 LOADED_RTOL = np.where(np.array(OUTPUTS) == "normal_force", 1e-3, 1e-4)[:, None]
 
 
@@ -101,11 +102,22 @@ def _check(jac, fd, value, rtol=1e-4):
         for i, k in zip(*np.nonzero(bad)))
 
 
+# Under the load balance N's epsilon derivative (-16.7 N) is so small that a 1e-6 step
+# leaves it to the solve's tolerance: against the JVP the central difference is off by
+# 7.6e-4 at 1e-6 and 1.6e-3 in this test's case, 1e-4 at 1e-5 and 5e-6 at 1e-4 (measured
+# 2026-12-18). That entry uses the 1e-4 step; the others keep STEP.
+NORMAL_FORCE_EPSILON_STEP = 1e-4
+
+
 @pytest.fixture(scope="module")
 def loaded(setup):
     f = _outputs(setup, vertical_load=LOAD)
     value = np.asarray(f(P0))
-    return f, value, _central(f, P0)
+    fd = _central(f, P0)
+    step = np.array([NORMAL_FORCE_EPSILON_STEP, 0.0, 0.0])
+    n = OUTPUTS.index("normal_force")
+    fd[n, 0] = (np.asarray(f(P0 + step))[n] - np.asarray(f(P0 - step))[n]) / (2 * step[0])
+    return f, value, fd
 
 
 @pytest.fixture(scope="module")
