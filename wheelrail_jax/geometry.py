@@ -214,7 +214,7 @@ class StackedSplines(eqx.Module):
     zone (half the kernels of a two-zone search on the CPU).
 
     **Fields** (leading axis: profiles; under `vmap` one profile's arrays):
-    `rows` (n, K - 1, 5), the spline intervals as `profiles.coefficient_rows` (padding
+    `rows` (n, K - 1, 5), the spline intervals as `Profile.rows` (padding
     beyond `y_max`), `y_min`, `y_max` (n,) [m], `last` (n,) int, the index of each
     profile's last real interval, and the interval tables of `Profile.interval`:
     `buckets` (n, buckets, 1 + span) (`profiles.bucket_rows`) and `interval_step` (n,) [m].
@@ -264,10 +264,6 @@ class StackedSplines(eqx.Module):
         return table_interval(self.buckets, self.y_min, self.interval_step, y_clipped,
                               self.last)
 
-    def coefficient_rows(self):
-        """`Profile.coefficient_rows` for one profile's arrays."""
-        return self.rows
-
 
 def profile_values(profile, y):
     """`(z, z', z'')` of a profile at `y` in one spline-interval lookup.
@@ -280,7 +276,7 @@ def profile_values(profile, y):
     """
     y = jnp.asarray(y, dtype=float)
     yc = jnp.clip(y, profile.y_min, profile.y_max)
-    z_c, dz, d2z = cubic_values(profile.coefficient_rows(), profile.interval(yc), yc)
+    z_c, dz, d2z = cubic_values(profile.rows, profile.interval(yc), yc)
     inside = (y >= profile.y_min) & (y <= profile.y_max)
     return z_c + dz * (y - yc), dz, jnp.where(inside, d2z, 0.0)
 

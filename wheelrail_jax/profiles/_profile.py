@@ -128,10 +128,6 @@ class Profile(eqx.Module):
         return table_interval(self.buckets, self.y_min, self.interval_step, y_clipped,
                               self.rows.shape[0] - 1)
 
-    def coefficient_rows(self):
-        """The spline's intervals as rows `[x_i, c3, c2, c1, c0]` (the `rows` field)."""
-        return self.rows
-
     @property
     def knots(self) -> tuple[np.ndarray, np.ndarray]:
         """The spline's knots `(y, z)` [m] as NumPy arrays."""
@@ -172,7 +168,7 @@ class Profile(eqx.Module):
         """`(z(y), dz/dy(y))` with one interval lookup (`interval`) for both (the hot loop
         of the strip solver); equal to `z` and `dz` to round-off."""
         yc = self._clip(y)
-        value, slope, _ = cubic_values(self.coefficient_rows(), self.interval(yc), yc)
+        value, slope, _ = cubic_values(self.rows, self.interval(yc), yc)
         return value + slope * (y - yc), slope
 
     def d2z(self, y):
