@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from wheelrail_jax.profiles import (
+    Profile,
     ProfileError,
     cant_profile,
     gauge_point,
@@ -148,7 +149,7 @@ def test_split_parts_have_no_near_duplicate_knots(split):
     # gives an interval with c3 ~ 1e13 and makes the spline ring around it; the finest
     # intended spacing is the ramps' 20 um.
     for part in (split.tread, split.flange):
-        spacing = np.diff(np.asarray(part.spline.x))
+        spacing = np.diff(part.knot_positions())
         assert spacing.min() > 10 * UM, part.name
         assert np.abs(np.asarray(part.rows)[:, 1]).max() < 1e8, part.name
 
@@ -365,7 +366,7 @@ def test_numpy_evaluation_matches_jax(split):
             np.testing.assert_allclose(profile._numpy_eval(y, nu), expected, rtol=1e-9, atol=1e-12)
         y_knots, z_knots = profile.knots
         assert y_knots.shape == z_knots.shape
-        np.testing.assert_allclose(z_knots, np.asarray(profile.spline(jnp.asarray(y_knots))),
+        np.testing.assert_allclose(z_knots, np.asarray(profile.z(jnp.asarray(y_knots))),
                                    atol=1e-15)
 
 
@@ -388,17 +389,32 @@ def test_evaluation_tables_are_built_once_not_in_traced_code(split):
         assert not primitives & {"concatenate", "transpose"}, primitives
 
 
-def test_fused_value_and_slope_match_the_separate_calls(split):
-    """`z_and_slope` (one interval search, used by the strip solver) equals `z` and `dz`,
-    on the knots, between them and beyond both ends, with the same gradient."""
-    for profile in (s1002(), split.flange, uic60()):
-        y_knots, _ = profile.knots
-        y = jnp.asarray(np.concatenate([
-            np.linspace(profile.y_min - 3e-3, profile.y_max + 3e-3, 2001), y_knots]))
+def test_table_evaluation_equals_interpax(split):
+    """The profile's own evaluation (coefficient rows and bucket table: `z`, `dz`, `d2z`,
+    `z_and_slope`) equals interpax's not-a-knot spline through the same knots, evaluated
+    by interpax (its own interval search), on the knots, between them and with the linear
+    continuation beyond both ends; the derivative of z is the slope."""
+    import interpax
+
+    for base in (s1002(), split.flange, split.tread, uic60()):
+        y_knots, z_knots = base.knots
+        profile = Profile.from_points(y_knots, z_knots, kind=base.kind)
+        reference = interpax.CubicSpline(jnp.asarray(y_knots), jnp.asarray(z_knots),
+                                         bc_type="not-a-knot")
+        y = np.concatenate([np.linspace(profile.y_min - 3e-3, profile.y_max + 3e-3, 2001),
+                            y_knots])
+        yc = jnp.asarray(np.clip(y, profile.y_min, profile.y_max))
+        y = jnp.asarray(y)
+        slope_ref = reference(yc, 1)
+        z_ref = reference(yc) + slope_ref * (y - yc)
+        d2z_ref = jnp.where(y == yc, reference(yc, 2), 0.0)
         z, slope = profile.z_and_slope(y)
-        np.testing.assert_allclose(z, profile.z(y), rtol=0, atol=1e-15)
-        np.testing.assert_allclose(slope, profile.dz(y), rtol=1e-12, atol=1e-14)
-        grad = jax.vmap(jax.grad(lambda v: profile.z_and_slope(v)[0]))(y)
+        np.testing.assert_allclose(z, z_ref, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(profile.z(y), z_ref, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(slope, slope_ref, rtol=1e-9, atol=1e-11)
+        np.testing.assert_allclose(profile.dz(y), slope_ref, rtol=1e-9, atol=1e-11)
+        np.testing.assert_allclose(profile.d2z(y), d2z_ref, rtol=1e-7, atol=1e-7)
+        grad = jax.vmap(jax.grad(lambda v: profile.z(v)))(y)
         np.testing.assert_allclose(grad, slope, rtol=1e-12, atol=1e-14)
 
 
@@ -411,7 +427,7 @@ def test_interval_table_equals_binary_search(split):
 
     rng = np.random.default_rng(3)
     for profile in (s1002(), split.tread, split.flange, uic50(cant=1 / 20), uic60()):
-        knots = np.asarray(profile.spline.x)
+        knots = profile.knot_positions()
         y = np.concatenate([rng.uniform(profile.y_min, profile.y_max, 20000), knots,
                             np.nextafter(knots, -np.inf), np.nextafter(knots, np.inf)])
         y = np.clip(y, profile.y_min, profile.y_max)

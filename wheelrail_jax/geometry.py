@@ -243,7 +243,7 @@ class StackedSplines(eqx.Module):
             # Padding buckets repeat the last one, which y_max can reach.
             start = np.full(count, p.interval_start[-1], np.int64)
             start[:len(p.interval_start)] = p.interval_start
-            return np.concatenate([rows, extra]), bucket_rows(np.asarray(p.spline.x), start, span)
+            return np.concatenate([rows, extra]), bucket_rows(p.knot_positions(), start, span)
 
         rows, buckets = zip(*(padded(p) for p in profiles))
         return cls(

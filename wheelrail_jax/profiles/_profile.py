@@ -38,16 +38,18 @@ class Profile(eqx.Module):
     slope continuous, curvature zero), so Newton iterations that wander off a profile stay
     finite; `contains(y)` tells whether a point is on the real profile.
 
-    Build with `Profile.from_points`, which validates; the fields are the spline, its
-    domain, and two tables derived from the spline once, at construction, so that a
-    compiled program gathers from them instead of rebuilding them at every evaluation
-    (inside a simulation's loop XLA does not hoist that copy out of a `lax.cond`; it cost
-    about 8 us per profile evaluation site on the CPU): `rows`, the spline's intervals as
-    rows `[x_i, c3, c2, c1, c0]` (`coefficient_rows`), and `buckets`, the interval table of
-    `interval` (`bucket_rows`).
+    Build with `Profile.from_points`, which validates and fits the spline (interpax) once.
+    The spline is held as two tables, so that a compiled program gathers from them instead
+    of rebuilding them at every evaluation (inside a simulation's loop XLA does not hoist
+    that copy out of a `lax.cond`; it cost about 8 us per profile evaluation site on the
+    CPU): `rows`, the spline's intervals as rows `[x_i, c3, c2, c1, c0]`
+    (`coefficient_rows`), and `buckets`, the interval table of `interval` (`bucket_rows`),
+    with its static layout (`interval_start`, `interval_step`, `interval_span`). Every
+    evaluation (`z`, `dz`, `d2z`, `z_and_slope`, and `geometry.profile_values`) goes
+    through them. They are derived together from the knots: build a changed profile with
+    `from_points`, never by replacing one field.
     """
 
-    spline: interpax.CubicSpline
     rows: jax.Array
     buckets: jax.Array
     y_min: float = eqx.field(static=True)
@@ -113,7 +115,7 @@ class Profile(eqx.Module):
         spline = interpax.CubicSpline(jnp.asarray(y), jnp.asarray(z), bc_type="not-a-knot")
         start, step, span = _interval_table(y)
         knots = np.asarray(spline.x)
-        return cls(spline=spline, rows=jnp.asarray(coefficient_rows(knots, np.asarray(spline.c))),
+        return cls(rows=jnp.asarray(coefficient_rows(knots, np.asarray(spline.c))),
                    buckets=jnp.asarray(bucket_rows(knots, start, span)), y_min=float(y[0]),
                    y_max=float(y[-1]), kind=kind, interval_start=start, interval_step=step,
                    interval_span=span, name=name)
@@ -128,16 +130,20 @@ class Profile(eqx.Module):
         return table_interval(self.buckets, self.y_min, self.interval_step, y_clipped,
                               self.rows.shape[0] - 1)
 
+    def knot_positions(self) -> np.ndarray:
+        """The spline's knots y [m] as a NumPy array (K,)."""
+        return np.append(np.asarray(self.rows)[:, 0], self.y_max)
+
     @property
     def knots(self) -> tuple[np.ndarray, np.ndarray]:
         """The spline's knots `(y, z)` [m] as NumPy arrays."""
-        x = np.asarray(self.spline.x)
+        x = self.knot_positions()
         return x, self._numpy_eval(x)
 
     def _numpy_eval(self, y, nu: int = 0) -> np.ndarray:
         """NumPy evaluation of z (nu=0), dz (1) or d2z (2) with the same end extension as
         the JAX methods; for construction code that must not trace or compile."""
-        x = np.asarray(self.spline.x)
+        x = self.knot_positions()
         y = np.asarray(y, dtype=np.float64)
         yc = np.clip(y, self.y_min, self.y_max)
         i = np.clip(np.searchsorted(x, yc) - 1, 0, x.size - 2)
@@ -155,26 +161,30 @@ class Profile(eqx.Module):
     def _clip(self, y):
         return jnp.clip(y, self.y_min, self.y_max)
 
+    def _values(self, y):
+        """`(z, z', z'')` of the spline at `y` clipped to the profile, and the clipped y."""
+        yc = self._clip(y)
+        return cubic_values(self.rows, self.interval(yc), yc), yc
+
     def z(self, y):
         """Profile height z(y) [m], linearly extended beyond the ends."""
-        yc = self._clip(y)
-        return self.spline(yc) + self.spline(yc, 1) * (y - yc)
+        (value, slope, _), yc = self._values(y)
+        return value + slope * (y - yc)
 
     def dz(self, y):
         """Slope dz/dy [-]."""
-        return self.spline(self._clip(y), 1)
+        return self._values(y)[0][1]
 
     def z_and_slope(self, y):
         """`(z(y), dz/dy(y))` with one interval lookup (`interval`) for both (the hot loop
-        of the strip solver); equal to `z` and `dz` to round-off."""
-        yc = self._clip(y)
-        value, slope, _ = cubic_values(self.rows, self.interval(yc), yc)
+        of the strip solver)."""
+        (value, slope, _), yc = self._values(y)
         return value + slope * (y - yc), slope
 
     def d2z(self, y):
         """Second derivative d2z/dy2 [1/m]; zero beyond the ends."""
         inside = (y >= self.y_min) & (y <= self.y_max)
-        return jnp.where(inside, self.spline(self._clip(y), 2), 0.0)
+        return jnp.where(inside, self._values(y)[0][2], 0.0)
 
     def angle(self, y):
         """Tangent angle atan(dz/dy) [rad] (eq. 8 and 14)."""
