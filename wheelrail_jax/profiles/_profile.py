@@ -168,8 +168,7 @@ class Profile(eqx.Module):
 
     def z(self, y):
         """Profile height z(y) [m], linearly extended beyond the ends."""
-        (value, slope, _), yc = self._values(y)
-        return value + slope * (y - yc)
+        return self.z_and_slope(y)[0]
 
     def dz(self, y):
         """Slope dz/dy [-]."""
