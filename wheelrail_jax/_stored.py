@@ -53,7 +53,7 @@ __all__ = ["MAX_ENTRIES", "prefetch", "stored_jit"]
 _FORMAT = 2
 # Distributions whose code is traced into the programs (their versions enter the key).
 _TRACED_DISTRIBUTIONS = ("jax", "jaxlib", "numpy", "equinox", "optimistix", "lineax",
-                         "interpax", "diffrax", "optax")
+                         "scipy", "diffrax", "optax")
 # JAX settings that change what a trace produces.
 _TRACE_SETTINGS = ("jax_enable_x64", "jax_default_matmul_precision",
                    "jax_numpy_dtype_promotion", "jax_numpy_rank_promotion")

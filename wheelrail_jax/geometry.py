@@ -49,8 +49,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .profiles import Profile, bucket_rows, cubic_values, table_interval
+from ._arrays import host_array
 from ._checks import is_concrete
+from .profiles import Profile, bucket_rows, cubic_values, table_interval
 
 __all__ = [
     "StackedSplines",
@@ -247,12 +248,12 @@ class StackedSplines(eqx.Module):
 
         rows, buckets = zip(*(padded(p) for p in profiles))
         return cls(
-            rows=jnp.asarray(np.stack(rows)),
-            y_min=jnp.asarray([p.y_min for p in profiles]),
-            y_max=jnp.asarray([p.y_max for p in profiles]),
-            last=jnp.asarray([p.rows.shape[0] - 1 for p in profiles]),
-            buckets=jnp.asarray(np.stack(buckets)),
-            interval_step=jnp.asarray([p.interval_step for p in profiles]),
+            rows=host_array(np.stack(rows)),
+            y_min=host_array([p.y_min for p in profiles]),
+            y_max=host_array([p.y_max for p in profiles]),
+            last=host_array([p.rows.shape[0] - 1 for p in profiles]),
+            buckets=host_array(np.stack(buckets)),
+            interval_step=host_array([p.interval_step for p in profiles]),
         )
 
     def contains(self, y):

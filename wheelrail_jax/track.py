@@ -31,6 +31,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._arrays import host_array
 from .profiles import Profile
 
 __all__ = [
@@ -326,14 +327,14 @@ def _build(
         rail=rail,
         s_start=jnp.asarray(float(s[0])),
         spacing=jnp.asarray(spacing),
-        centre=jnp.asarray(centre),
-        heading=jnp.asarray(heading),
-        curvature=jnp.asarray(curvature),
-        bank=jnp.asarray(bank),
-        bank_rate=jnp.asarray(np.gradient(bank, spacing)),
-        irregularity=jnp.asarray(irregularity),
-        irregularity_slope=jnp.asarray(slope),
-        position=jnp.asarray(np.stack(positions)),
+        centre=host_array(centre),
+        heading=host_array(heading),
+        curvature=host_array(curvature),
+        bank=host_array(bank),
+        bank_rate=host_array(np.gradient(bank, spacing)),
+        irregularity=host_array(irregularity),
+        irregularity_slope=host_array(slope),
+        position=host_array(np.stack(positions)),
         rail_offset=jnp.asarray(float(rail_offset)),
     )
 

@@ -5,10 +5,12 @@ from __future__ import annotations
 from typing import Literal
 
 import equinox as eqx
-import interpax
 import jax
 import jax.numpy as jnp
 import numpy as np
+import scipy.interpolate
+
+from .._arrays import host_array
 
 ProfileKind = Literal["wheel", "rail"]
 
@@ -38,7 +40,9 @@ class Profile(eqx.Module):
     slope continuous, curvature zero), so Newton iterations that wander off a profile stay
     finite; `contains(y)` tells whether a point is on the real profile.
 
-    Build with `Profile.from_points`, which validates and fits the spline (interpax) once.
+    Build with `Profile.from_points`, which validates and fits the spline (SciPy's
+    `CubicSpline`, in NumPy: fitting with interpax dispatched and compiled some ten small
+    programs per profile, about 1 s of every `wheelrail` call) once.
     The spline is held as two tables, so that a compiled program gathers from them instead
     of rebuilding them at every evaluation (inside a simulation's loop XLA does not hoist
     that copy out of a `lax.cond`; it cost about 8 us per profile evaluation site on the
@@ -112,11 +116,11 @@ class Profile(eqx.Module):
                 f"{label}: profile spans only {span * 1e3:.4g} mm; at least 5 mm is needed "
                 "(were metres given where millimetres were expected?)"
             )
-        spline = interpax.CubicSpline(jnp.asarray(y), jnp.asarray(z), bc_type="not-a-knot")
+        spline = scipy.interpolate.CubicSpline(y, z, bc_type="not-a-knot")
         start, step, span = _interval_table(y)
-        knots = np.asarray(spline.x)
-        return cls(rows=jnp.asarray(coefficient_rows(knots, np.asarray(spline.c))),
-                   buckets=jnp.asarray(bucket_rows(knots, start, span)), y_min=float(y[0]),
+        knots = spline.x
+        return cls(rows=host_array(coefficient_rows(knots, spline.c)),
+                   buckets=host_array(bucket_rows(knots, start, span)), y_min=float(y[0]),
                    y_max=float(y[-1]), kind=kind, interval_start=start, interval_step=step,
                    interval_span=span, name=name)
 
@@ -239,7 +243,7 @@ def bucket_rows(knots, interval_start, span: int):
 
 def coefficient_rows(knots, coef):
     """The spline's intervals as rows `[x_i, c3, c2, c1, c0]` (highest power first),
-    shape `(K - 1, 5)`, from the knots (K,) and interpax's coefficients (4, K - 1) as NumPy
+    shape `(K - 1, 5)`, from the knots (K,) and the spline's coefficients (4, K - 1) as NumPy
     arrays: one contiguous row per evaluation (`cubic_values`)."""
     return np.concatenate([np.asarray(knots)[:-1, None], np.asarray(coef).T], axis=1)
 

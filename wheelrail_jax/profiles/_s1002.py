@@ -29,6 +29,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+import scipy.interpolate
 
 from ._profile import Profile
 
@@ -99,7 +100,7 @@ def s1002_height(y):
 
 def _spline_values(y, z, y_eval):
     # NumPy evaluation: eager JAX would recompile for every refinement round's sizes.
-    return Profile.from_points(y, z, kind="wheel")._numpy_eval(y_eval)
+    return scipy.interpolate.CubicSpline(y, z, bc_type="not-a-knot")(y_eval)
 
 
 def s1002_points(spacing: float = 2.5e-4, tolerance: float = 1e-7, max_rounds: int = 12):

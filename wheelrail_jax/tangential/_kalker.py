@@ -9,7 +9,7 @@ commonly reproduced (e.g. in railway-dynamics handbooks), tagged [M]: its nodes 
 consistent with Kalker's asymptote c33 -> pi^2 / (16 (1 - nu) g) for a << b.
 
 Interpolation (smooth, jit/vmap/grad-safe):
-- in the shape: a natural cubic spline (C2) of `ln c` against `t = ln(a/b)` through the 19
+- in the shape: a not-a-knot cubic spline (C2) of `ln c` against `t = ln(a/b)` through the 19
   table nodes a/b = 0.1 ... 1 ... 10 (the two halves of the table share a/b = 1). Both
   quantities are logarithmic because the coefficients follow power laws at the ends (c23 ~
   (a/b)^(1/2) for a << b, ~ (a/b)^(3/2) for a >> b).
@@ -22,10 +22,12 @@ Interpolation (smooth, jit/vmap/grad-safe):
 
 from __future__ import annotations
 
-import interpax
 import jax
 import jax.numpy as jnp
 import numpy as np
+import scipy.interpolate
+
+from .._arrays import host_array
 
 __all__ = ["kalker_coefficients", "kalker_linear"]
 
@@ -74,15 +76,16 @@ def _table():
 
 
 _T_NODES, _LOG_C = _table()
-_T_JAX = jnp.asarray(_T_NODES)
-_LOG_C_FLAT = jnp.asarray(_LOG_C.reshape(len(_T_NODES), 12))
-# Knot slopes of the natural cubic spline (interpax), evaluated below in Hermite form: the
-# same spline, with a much smaller program than a general interpolator call.
-_SLOPES = interpax.approx_df(_T_JAX, _LOG_C_FLAT, method="cubic2", axis=0)
+_T_JAX = host_array(_T_NODES)
+_LOG_C_FLAT = host_array(_LOG_C.reshape(len(_T_NODES), 12))
+# Knot slopes of the not-a-knot cubic spline (SciPy, in NumPy), evaluated below in Hermite
+# form: the same spline, with a much smaller program than a general interpolator call.
+_SLOPES = host_array(scipy.interpolate.CubicSpline(
+    _T_NODES, _LOG_C.reshape(len(_T_NODES), 12), axis=0, bc_type="not-a-knot")(_T_NODES, 1))
 
 
 def _spline(t):
-    """Natural cubic spline of ln c through the table nodes; t (n,) -> (n, 12)."""
+    """Not-a-knot cubic spline of ln c through the table nodes; t (n,) -> (n, 12)."""
     i = jnp.clip(jnp.searchsorted(_T_JAX, t) - 1, 0, len(_T_NODES) - 2)
     h = (_T_JAX[i + 1] - _T_JAX[i])[:, None]
     s = (t - _T_JAX[i])[:, None] / h
