@@ -113,3 +113,15 @@ def test_batch_hertz_flags_an_implausible_height(tmp_path):
     assert sum(c["normal_force_N"] for c in load["contacts"]) == pytest.approx(2e4, rel=0.05)
     assert any("plausible limit" in w for w in deep["warnings"])
     assert any("plausible limit" in w for c in deep["contacts"] for w in c["warnings"])
+
+
+def test_cli_choices_are_the_library_enums():
+    """The JAX-free option lists of the commands hold exactly the values of the library's
+    choice enums (a new method or creep law must appear in `--help`)."""
+    from wheelrail_jax.cli import _options
+    from wheelrail_jax.contact import CreepLaw, KPQuadrature, KPScaling, Method
+
+    for listed, enum in ((_options.METHODS, Method), (_options.CREEP_LAWS, CreepLaw),
+                         (_options.KP_SCALINGS, KPScaling),
+                         (_options.KP_QUADRATURES, KPQuadrature)):
+        assert set(listed) == {member.value for member in enum}

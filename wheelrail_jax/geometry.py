@@ -233,20 +233,21 @@ class StackedSplines(eqx.Module):
         """Stack `profiles` (a sequence of `Profile`) with NumPy, outside any trace: a
         stack built inside a compiled loop would be copied at every evaluation."""
         size = max(p.rows.shape[0] for p in profiles)
-        count = max(len(p.interval_start) for p in profiles)
-        span = max(p.interval_span for p in profiles)
+        starts = [np.asarray(p.buckets)[:, 0].astype(np.int64) for p in profiles]
+        count = max(start.size for start in starts)
+        span = max(p.buckets.shape[1] - 1 for p in profiles)
 
-        def padded(p):
+        def padded(p, own_start):
             rows = np.asarray(p.rows)
             # Padding intervals start beyond y_max, where no clipped argument reaches them.
             extra = np.zeros((size - rows.shape[0], 5))
             extra[:, 0] = p.y_max + 1.0 + np.arange(size - rows.shape[0])
             # Padding buckets repeat the last one, which y_max can reach.
-            start = np.full(count, p.interval_start[-1], np.int64)
-            start[:len(p.interval_start)] = p.interval_start
+            start = np.full(count, own_start[-1], np.int64)
+            start[:own_start.size] = own_start
             return np.concatenate([rows, extra]), bucket_rows(p.knot_positions(), start, span)
 
-        rows, buckets = zip(*(padded(p) for p in profiles))
+        rows, buckets = zip(*(padded(p, start) for p, start in zip(profiles, starts)))
         return cls(
             rows=host_array(np.stack(rows)),
             y_min=host_array([p.y_min for p in profiles]),

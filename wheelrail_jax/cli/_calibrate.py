@@ -22,7 +22,7 @@ import argparse
 import json
 import math
 
-from ._options import add_wheelset_options, build_wheelset
+from ._options import CREEP_LAWS, METHODS, add_wheelset_options, build_wheelset
 
 
 def register(subparsers) -> None:
@@ -37,7 +37,7 @@ def register(subparsers) -> None:
                    help="parameters to calibrate: epsilon, young_modulus, friction")
     s.add_argument("--out", required=True, help="output folder")
     add_wheelset_options(s)
-    s.add_argument("--method", choices=("hertz", "nonhertz"), default="nonhertz")
+    s.add_argument("--method", choices=METHODS, default="nonhertz")
     s.add_argument("--ds", type=float, default=1e-4, help="strip width Delta s [m]")
     s.add_argument("--dtheta-deg", type=float, default=5.0, help="angular step [deg]")
     s.add_argument("--epsilon", type=float, default=0.55, help="KP scaling eps [-]")
@@ -47,7 +47,7 @@ def register(subparsers) -> None:
     s.add_argument("--young-modulus", type=float, default=208e9, help="E [Pa]")
     s.add_argument("--poisson-ratio", type=float, default=0.3, help="nu [-]")
     s.add_argument("--shear-modulus", type=float, default=80e9, help="G [Pa]")
-    s.add_argument("--tangential", choices=("polach", "kbtnh"), default=None,
+    s.add_argument("--tangential", choices=CREEP_LAWS, default=None,
                    help="creep force model (default: kbtnh for nonhertz, polach for hertz)")
     s.add_argument("--max-iterations", type=int, default=30)
     s.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -65,7 +65,7 @@ def register(subparsers) -> None:
     t.add_argument("--params", nargs="+", required=True, metavar="NAME[=START]",
                    help="parameters to calibrate: restitution, friction, epsilon, young_modulus")
     t.add_argument("--out", required=True, help="output folder")
-    t.add_argument("--method", choices=("hertz", "nonhertz"), default=None,
+    t.add_argument("--method", choices=METHODS, default=None,
                    help="contact method (default: the scenario's)")
     t.add_argument("--max-iterations", type=int, default=20)
     t.add_argument("--no-progress", action="store_true", help="no progress bar")

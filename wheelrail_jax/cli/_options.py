@@ -4,6 +4,14 @@ from __future__ import annotations
 
 import pathlib
 
+# The values of the library's choice enums (`contact.Method`, `CreepLaw`, `KPScaling`,
+# `KPQuadrature`), written out so that parsing and `--help` do not import JAX;
+# tests/test_cli_static.py checks that they agree.
+METHODS = ("hertz", "nonhertz")
+CREEP_LAWS = ("polach", "kbtnh")
+KP_SCALINGS = ("constant", "ellipticity")
+KP_QUADRATURES = ("polar", "strips")
+
 
 def add_wheelset_options(parser) -> None:
     """`--wheel`, `--rail`, `--rail-cant`, `--nominal-radius`, `--profile-distance`,

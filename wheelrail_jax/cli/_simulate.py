@@ -19,6 +19,8 @@ import argparse
 import re
 import sys
 
+from ._options import KP_QUADRATURES, METHODS
+
 # Option -> scenario key (`wheelrail_jax.simulate.with_values`).
 _OVERRIDES = {
     "method": "contact.method",
@@ -52,7 +54,7 @@ def register(subparsers) -> None:
                         help="print a shipped scenario as a TOML template and exit")
     source.add_argument("--list-scenarios", action="store_true",
                         help="list the shipped scenarios and exit")
-    p.add_argument("--method", choices=("hertz", "nonhertz"), help="contact method")
+    p.add_argument("--method", choices=METHODS, help="contact method")
     p.add_argument("--restitution", type=float, metavar="E",
                    help="coefficient of restitution e, in (0, 1]")
     p.add_argument("--duration", type=float, metavar="T", help="simulated time [s]")
@@ -60,7 +62,7 @@ def register(subparsers) -> None:
     p.add_argument("--ds", type=float, metavar="M", help="strip width Delta s [m] (nonhertz)")
     p.add_argument("--dtheta-deg", type=float, metavar="D",
                    help="angular step Delta theta [deg] (nonhertz)")
-    p.add_argument("--kp-quadrature", choices=("polar", "strips"),
+    p.add_argument("--kp-quadrature", choices=KP_QUADRATURES,
                    help="KP force quadrature: the paper's polar rule (eq. 49) or exact "
                         "integrals over x on every strip (nonhertz)")
     p.add_argument("--solver", metavar="NAME",

@@ -38,7 +38,8 @@ import sys
 
 import numpy as np
 
-from ._options import add_wheelset_options, build_wheelset
+from ._options import (CREEP_LAWS, KP_QUADRATURES, KP_SCALINGS, METHODS,
+                       add_wheelset_options, build_wheelset)
 from ._output import RowStream, check_output_path, dumps_strict, report_errors
 
 SIDES = ("left", "right")
@@ -64,14 +65,14 @@ def register(subparsers) -> None:
                         "(default V/r0)")
     p.add_argument("--creepages", type=float, nargs=3, metavar=("XI", "ETA", "PHI"), default=None,
                    help="prescribed creepages xi [-], eta [-], phi [1/m] at every contact")
-    p.add_argument("--method", choices=("hertz", "nonhertz"), default="nonhertz")
+    p.add_argument("--method", choices=METHODS, default="nonhertz")
     p.add_argument("--ds", type=float, default=1e-4, help="strip width Delta s [m]")
     p.add_argument("--dtheta-deg", type=float, default=5.0, help="angular step Delta theta [deg]")
     p.add_argument("--epsilon", type=float, default=0.55, help="KP scaling eps [-]")
-    p.add_argument("--kp-scaling", choices=("constant", "ellipticity"), default="constant",
+    p.add_argument("--kp-scaling", choices=KP_SCALINGS, default="constant",
                    help="KP patch scaling: the paper's constant eps, or the strip-wise eps(y) "
                         "that reproduces Hertz ellipses (extension, after CONTACT's KPEC)")
-    p.add_argument("--kp-quadrature", choices=("polar", "strips"), default="polar",
+    p.add_argument("--kp-quadrature", choices=KP_QUADRATURES, default="polar",
                    help="KP force quadrature: the paper's polar trapezoidal rule (eq. 49, "
                         "--dtheta-deg), or exact integrals over x on every strip (extension)")
     p.add_argument("--max-half-width", type=float, default=0.02,
@@ -80,7 +81,7 @@ def register(subparsers) -> None:
     p.add_argument("--young-modulus", type=float, default=208e9, help="E [Pa]")
     p.add_argument("--poisson-ratio", type=float, default=0.3, help="nu [-]")
     p.add_argument("--shear-modulus", type=float, default=80e9, help="G [Pa]")
-    p.add_argument("--tangential", choices=("polach", "kbtnh"), default=None,
+    p.add_argument("--tangential", choices=CREEP_LAWS, default=None,
                    help="creep force model (default: kbtnh for nonhertz, polach for hertz)")
     p.add_argument("--kbtnh-table", default=None,
                    help="KBTNH table file (default: $WHEELRAIL_KBTNH_TABLE or the shipped "

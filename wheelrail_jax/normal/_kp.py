@@ -63,7 +63,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .._safe import safe_ratio
+from .._safe import safe_ratio, safe_sqrt
 from ..materials import Material
 from ..patch import (
     DEFAULT_EPSILON,
@@ -338,8 +338,7 @@ def kp_pressure(patch: KPPatch, p0, x, y):
     the contact-patch frame (broadcastable). Zero outside the patch.
     """
     u = interpolate_on_strips(patch.x_lead_sq, y, patch.ds) - jnp.asarray(x) ** 2
-    pos = (u > 0.0) & (patch.x_lead_0 > 0.0)
-    root = jnp.where(pos, jnp.sqrt(jnp.where(pos, u, 1.0)), 0.0)
+    root = safe_sqrt(u, (u > 0.0) & (patch.x_lead_0 > 0.0))
     return p0 * root / jnp.where(patch.x_lead_0 > 0.0, patch.x_lead_0, 1.0)
 
 

@@ -42,6 +42,7 @@ import jax
 import jax.numpy as jnp
 
 from .._checks import check_range
+from .._safe import safe_sqrt
 from ..profiles import Profile
 from ._hertz import hertz_coefficients
 from ._strips import (
@@ -93,7 +94,7 @@ def sqrt_linear_integral(u, width):
     node's root is computed once. Returns shape `u.shape[:-1] + (n - 1,)`.
     """
     pos = u > 0.0
-    root = jnp.where(pos, jnp.sqrt(jnp.where(pos, u, 1.0)), 0.0)
+    root = safe_sqrt(u, pos)
     a, b, sa, sb = u[..., :-1], u[..., 1:], root[..., :-1], root[..., 1:]
     pa, pb = pos[..., :-1], pos[..., 1:]
     both = pa & pb
@@ -171,9 +172,7 @@ class KPPatch(eqx.Module):
 
     def x_lead_at(self, y):
         """Interpolated leading edge x_L(y) [m] at `y` (0 off the patch)."""
-        q = self.x_lead_sq_at(y)
-        pos = q > 0.0
-        return jnp.where(pos, jnp.sqrt(jnp.where(pos, q, 1.0)), 0.0)
+        return safe_sqrt(self.x_lead_sq_at(y))
 
 
 def ellipticity_epsilon(y_strips, g_und, delta, rolling_radius, *, ds: float):
@@ -253,12 +252,9 @@ def kp_patch(
     two_r = 2.0 * rolling_radius
     q = two_r * ext.interpenetration
     inside = ext.inside
-    pos = inside & (q > 0.0)
-    x_lead = jnp.where(pos, jnp.sqrt(jnp.where(pos, q, 1.0)), 0.0)
+    x_lead = safe_sqrt(q, inside & (q > 0.0))
     n = (y_strips.shape[0] - 1) // 2
-    q0 = q[n]
-    p0 = q0 > 0.0
-    x_lead_0 = jnp.where(p0, jnp.sqrt(jnp.where(p0, q0, 1.0)), 0.0)
+    x_lead_0 = safe_sqrt(q[n])
     # Area: exact integral of the square root of the interpolated x_L^2 on each interval.
     # Outside the patch the continued values are <= 0 and contribute nothing; with the
     # limiting strips switched off the cut-off makes the last interval vanish.

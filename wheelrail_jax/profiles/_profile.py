@@ -47,8 +47,9 @@ class Profile(eqx.Module):
     of rebuilding them at every evaluation (inside a simulation's loop XLA does not hoist
     that copy out of a `lax.cond`; it cost about 8 us per profile evaluation site on the
     CPU): `rows`, the spline's intervals as rows `[x_i, c3, c2, c1, c0]`
-    (`coefficient_rows`), and `buckets`, the interval table of `interval` (`bucket_rows`),
-    with its static layout (`interval_start`, `interval_step`, `interval_span`). Every
+    (`coefficient_rows`), and `buckets`, the interval table of `interval` (`bucket_rows`:
+    each bucket's first interval and the knots that may follow it), with its static bucket
+    width `interval_step`. Every
     evaluation (`z`, `dz`, `d2z`, `z_and_slope`, and `geometry.profile_values`) goes
     through them. They are derived together from the knots: build a changed profile with
     `from_points`, never by replacing one field.
@@ -59,9 +60,7 @@ class Profile(eqx.Module):
     y_min: float = eqx.field(static=True)
     y_max: float = eqx.field(static=True)
     kind: str = eqx.field(static=True)
-    interval_start: tuple = eqx.field(static=True)
     interval_step: float = eqx.field(static=True)
-    interval_span: int = eqx.field(static=True)
     name: str = eqx.field(static=True, default="")
 
     @classmethod
@@ -121,14 +120,14 @@ class Profile(eqx.Module):
         knots = spline.x
         return cls(rows=host_array(coefficient_rows(knots, spline.c)),
                    buckets=host_array(bucket_rows(knots, start, span)), y_min=float(y[0]),
-                   y_max=float(y[-1]), kind=kind, interval_start=start, interval_step=step,
-                   interval_span=span, name=name)
+                   y_max=float(y[-1]), kind=kind, interval_step=step,
+                   name=name)
 
     def interval(self, y_clipped):
         """Index i of the spline interval `[x_i, x_i+1)` holding `y_clipped` (in `[y_min,
         y_max]`; the last interval holds `y_max`): `searchsorted(x, y, "right") - 1`, from
-        the bucket table `interval_start` (the interval at each bucket's left edge) and at
-        most `interval_span` comparisons with the following knots. No search loop: on the
+        the bucket table `buckets` (the interval at each bucket's left edge) and at most
+        `buckets.shape[1] - 1` comparisons with the following knots. No search loop: on the
         CPU a binary search is a loop of small kernels, and the contact search and the
         strip solver look up an interval at every Newton step."""
         return table_interval(self.buckets, self.y_min, self.interval_step, y_clipped,
@@ -186,8 +185,7 @@ class Profile(eqx.Module):
 
     def d2z(self, y):
         """Second derivative d2z/dy2 [1/m]; zero beyond the ends."""
-        inside = (y >= self.y_min) & (y <= self.y_max)
-        return jnp.where(inside, self._values(y)[0][2], 0.0)
+        return jnp.where(self.contains(y), self._values(y)[0][2], 0.0)
 
     def angle(self, y):
         """Tangent angle atan(dz/dy) [rad] (eq. 8 and 14)."""
@@ -195,14 +193,13 @@ class Profile(eqx.Module):
 
     def curvature(self, y):
         """Unsigned curvature |z''| / (1 + z'^2)^1.5 [1/m] (eq. 10 and 16)."""
-        slope = self.dz(y)
-        return jnp.abs(self.d2z(y)) / (1.0 + slope**2) ** 1.5
+        return jnp.abs(self.signed_curvature(y))
 
     def signed_curvature(self, y):
         """Signed curvature z'' / (1 + z'^2)^1.5 [1/m] (z downwards: a rail crown is
-        positive)."""
-        slope = self.dz(y)
-        return self.d2z(y) / (1.0 + slope**2) ** 1.5
+        positive); zero beyond the ends."""
+        (_, slope, second), _ = self._values(y)
+        return jnp.where(self.contains(y), second, 0.0) / (1.0 + slope**2) ** 1.5
 
     def contains(self, y):
         """True where `y` lies on the tabulated profile."""

@@ -18,6 +18,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._safe import safe_norm
+
 __all__ = [
     "Flexibilities",
     "fastsim_flexibilities",
@@ -67,19 +69,12 @@ def fastsim_flexibilities(a, b, material) -> Flexibilities:
     )
 
 
-def _norm2(px, py):
-    """|p| with a finite gradient at p = 0."""
-    sq = px**2 + py**2
-    pos = sq > 0.0
-    return jnp.where(pos, jnp.sqrt(jnp.where(pos, sq, 1.0)), 0.0)
-
-
 def _effective_flexibilities(xi, eta, phi, flex: Flexibilities, flexibility: str):
     if flexibility == "three":
         return flex.l1, flex.l2, flex.l3
     # One weighted flexibility L = (L1|xi| + L2|eta| + L3 c|phi|) / sqrt(xi^2 + eta^2 + c^2 phi^2)
     num = flex.l1 * jnp.abs(xi) + flex.l2 * jnp.abs(eta) + flex.l3 * flex.c * jnp.abs(phi)
-    den = _norm2(jnp.hypot(xi, eta), flex.c * phi)
+    den = safe_norm(jnp.hypot(xi, eta), flex.c * phi)
     pos = den > 0.0
     lone = jnp.where(pos, num / jnp.where(pos, den, 1.0), flex.l1)
     return lone, lone, lone
@@ -114,7 +109,7 @@ def fastsim_march(x, y, dx, bound, xi, eta, phi, mu, flex: Flexibilities, *, fle
         # Trial (adhesion) traction: the springs stretch by the rigid slip over one step.
         tx = p[0] - dx * (xi / l1 - phi * y / l3)
         ty = p[1] - dx * (eta / l2 + phi * (x_k + spin_offset * dx) / l3)
-        mag = _norm2(tx, ty)
+        mag = safe_norm(tx, ty)
         slips = mag > lim_k
         scale = jnp.where(slips, lim_k / jnp.where(slips, mag, 1.0), 1.0)
         new = (tx * scale, ty * scale)

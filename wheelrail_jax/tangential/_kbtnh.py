@@ -31,6 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._checks import is_concrete
+from .._safe import safe_norm
 from ._sdec import check_sdec_axes, sdec_pmax
 
 __all__ = ["kbtnh_lookup", "kbtnh_lookup_reduced", "kbtnh_forces"]
@@ -143,18 +144,12 @@ def _blend_alpha(lo, hi, t):
     alpha at |f| = 1; a straight chord between nodes 30 degrees apart would cut |f| by up to
     1 - cos(15 deg) = 3.4 %. Equal or zero end values are kept exactly."""
     out = (1.0 - t)[..., None] * lo + t[..., None] * hi
-    target = (1.0 - t) * _safe_hypot(lo[..., 0], lo[..., 1]) + t * _safe_hypot(hi[..., 0],
-                                                                               hi[..., 1])
-    chord = _safe_hypot(out[..., 0], out[..., 1])
+    target = ((1.0 - t) * safe_norm(lo[..., 0], lo[..., 1])
+              + t * safe_norm(hi[..., 0], hi[..., 1]))
+    chord = safe_norm(out[..., 0], out[..., 1])
     ok = chord > 1e-12 * (1.0 + target)
     ratio = jnp.where(ok, target / jnp.where(ok, chord, 1.0), 1.0)
     return jnp.concatenate([out[..., :2] * ratio[..., None], out[..., 2:]], axis=-1)
-
-
-def _safe_hypot(x, y):
-    sq = x**2 + y**2
-    pos = sq > 0.0
-    return jnp.where(pos, jnp.sqrt(jnp.where(pos, sq, 1.0)), 0.0)
 
 
 def kbtnh_lookup(table, g, psi, xi_n, eta_n, chi):
@@ -175,7 +170,7 @@ def kbtnh_lookup(table, g, psi, xi_n, eta_n, chi):
     xi_r, eta_r, chi_r = s_rev * xi_n, s_rev * eta_n, s_rev * chi
     s_mir = jnp.where(chi_r < 0.0, -1.0, 1.0)
     eta_r, chi_r, psi_r = s_mir * eta_r, s_mir * chi_r, s_mir * psi
-    v = _safe_hypot(xi_r, eta_r)
+    v = safe_norm(xi_r, eta_r)
     pos = v > 0.0
     alpha = jnp.where(pos, jnp.arctan2(jnp.where(pos, eta_r, 0.0), jnp.where(pos, xi_r, 1.0)), 0.0)
     # The barrier keeps XLA from re-computing the reduction inside each of the gathers.

@@ -49,6 +49,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 import numpy as np
 
+from .._safe import safe_sqrt
+
 __all__ = [
     "sdec_shape",
     "sdec_semi_axes",
@@ -95,8 +97,7 @@ def sdec_half_length(y, a, b_neg, b_pos):
     """Strip half-length x_L(y) [m] of the SDEC patch, 0 outside [-b_neg, b_pos]; y from Q."""
     bb = jnp.where(y >= 0.0, b_pos, b_neg)
     u = 1.0 - (y / bb) ** 2
-    pos = u > 0.0
-    return jnp.where(pos, a * jnp.sqrt(jnp.where(pos, u, 1.0)), 0.0)
+    return a * safe_sqrt(u)
 
 
 def sdec_pmax(a, b_neg, b_pos, normal_force):
