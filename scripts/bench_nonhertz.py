@@ -53,6 +53,8 @@ from wheelrail_jax.profiles import rail_profile, split_tread_flange, wheel_profi
 from wheelrail_jax.rigid import rigid_contact
 from wheelrail_jax.track import tangent_track
 
+from _bars import report_bar  # scripts/_bars.py (the script's folder is on sys.path)
+
 COMBINATIONS = [(ds, dth, "constant") for ds in (1e-4, 2e-4, 3e-4) for dth in (10.0, 5.0, 2.5)]
 # the ellipticity-scaled patch (an extension) at the library's default resolution
 COMBINATIONS.append((1e-4, 5.0, "ellipticity"))
@@ -174,6 +176,9 @@ def main(argv=None):
         print(f"{contacts:8d} search: cold {times['cold'] / contacts * 1e6:.2f} us, warm "
               f"{times['warm'] / contacts * 1e6:.2f} us per contact"
               + ("" if warm_used else " (warm start fell back)"), flush=True)
+        if contacts == 1024:
+            print(report_bar("1024 contacts, warm search", times["warm"] / contacts * 1e6,
+                             5.0, "us"))
         find = jax.jit(lambda s: search(geometry, track, s))
         hertz_stage = jax.jit(hertz_normal)
         hertz = chain(find, hertz_stage)
@@ -202,6 +207,9 @@ def main(argv=None):
                   f"{per(t_nw):9.2f} {per(t_ns):9.2f} {per(min(t_hn, t_hn2)):9.2f} "
                   f"{compile_s:9.2f}"
                   + ("" if scaling == "constant" else f" ({scaling})"), flush=True)
+            if contacts == 1024 and (ds, dth, scaling) == (2e-4, 5.0, "constant"):
+                print(report_bar("1024 contacts, normal path eq. 49", per(t_nw), 15.0, "us"))
+                print(report_bar("1024 contacts, normal path strips", per(t_ns), 15.0, "us"))
 
 
 if __name__ == "__main__":

@@ -42,6 +42,8 @@ import jax.numpy as jnp
 import wheelrail_jax as wr
 from wheelrail_jax.detection import find_contacts
 
+from _bars import report_bar  # scripts/_bars.py (the script's folder is on sys.path)
+
 COMBINATIONS = [(ds, dth) for ds in (1e-4, 2e-4, 3e-4) for dth in (10.0, 5.0, 2.5)]
 
 
@@ -175,6 +177,14 @@ def main(argv=None):
             ratio = f"{us[label] / us[baseline]:6.2f}" if baseline else f"{'':>6}"
             print(f"{n:9d} {label:>28} {us[label]:9.1f} {ratio} {compile_s[label]:9.2f}",
                   flush=True)
+        if n == 2:
+            mode = modes[-1]
+            hertz = us["hertz " + mode]
+            print(report_bar(f"2 wheelsets, Hertz, {mode} search", hertz, 100.0, "us"))
+            for label in (f"nonhertz 0.2mm/5deg {mode}", f"nonhertz 0.2mm strips {mode}"):
+                if label in us:
+                    print(report_bar(f"2 wheelsets, {label} / Hertz", us[label] / hertz, 2.0,
+                                     "x"))
 
 
 if __name__ == "__main__":
