@@ -182,9 +182,7 @@ def main(argv=None):
             hertz = us["hertz " + mode]
             print(report_bar(f"2 wheelsets, Hertz, {mode} search", hertz, 100.0, "us"))
             for label in (f"nonhertz 0.2mm/5deg {mode}", f"nonhertz 0.2mm strips {mode}"):
-                if label in us:
-                    print(report_bar(f"2 wheelsets, {label} / Hertz", us[label] / hertz, 2.0,
-                                     "x"))
+                print(report_bar(f"2 wheelsets, {label} / Hertz", us[label] / hertz, 2.0, "x"))
 
 
 if __name__ == "__main__":

@@ -51,7 +51,8 @@ from .compilation import stored_programs_dir
 __all__ = ["MAX_ENTRIES", "prefetch", "stored_jit"]
 
 _FORMAT = 2
-# Distributions whose code is traced into the programs (their versions enter the key).
+# Distributions whose code is traced into the programs or computes their constants (SciPy
+# fits the splines); their versions enter the key.
 _TRACED_DISTRIBUTIONS = ("jax", "jaxlib", "numpy", "equinox", "optimistix", "lineax",
                          "scipy", "diffrax", "optax")
 # JAX settings that change what a trace produces.

@@ -325,8 +325,8 @@ def _build(
     ]
     return RailDatabase(
         rail=rail,
-        s_start=jnp.asarray(float(s[0])),
-        spacing=jnp.asarray(spacing),
+        s_start=host_array(float(s[0])),
+        spacing=host_array(spacing),
         centre=host_array(centre),
         heading=host_array(heading),
         curvature=host_array(curvature),
@@ -335,7 +335,7 @@ def _build(
         irregularity=host_array(irregularity),
         irregularity_slope=host_array(slope),
         position=host_array(np.stack(positions)),
-        rail_offset=jnp.asarray(float(rail_offset)),
+        rail_offset=host_array(float(rail_offset)),
     )
 
 

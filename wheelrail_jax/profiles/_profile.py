@@ -40,19 +40,18 @@ class Profile(eqx.Module):
     slope continuous, curvature zero), so Newton iterations that wander off a profile stay
     finite; `contains(y)` tells whether a point is on the real profile.
 
-    Build with `Profile.from_points`, which validates and fits the spline (SciPy's
-    `CubicSpline`, in NumPy: fitting with interpax dispatched and compiled some ten small
-    programs per profile, about 1 s of every `wheelrail` call) once.
-    The spline is held as two tables, so that a compiled program gathers from them instead
-    of rebuilding them at every evaluation (inside a simulation's loop XLA does not hoist
-    that copy out of a `lax.cond`; it cost about 8 us per profile evaluation site on the
-    CPU): `rows`, the spline's intervals as rows `[x_i, c3, c2, c1, c0]`
-    (`coefficient_rows`), and `buckets`, the interval table of `interval` (`bucket_rows`:
-    each bucket's first interval and the knots that may follow it), with its static bucket
-    width `interval_step`. Every
-    evaluation (`z`, `dz`, `d2z`, `z_and_slope`, and `geometry.profile_values`) goes
-    through them. They are derived together from the knots: build a changed profile with
-    `from_points`, never by replacing one field.
+    Build with `Profile.from_points`, which validates and fits the spline once
+    (`not_a_knot_spline`: SciPy, in NumPy; fitting with interpax dispatched and compiled
+    some ten small programs per profile, about 1 s of every `wheelrail` call). The spline
+    is held as two tables, so that a compiled program gathers from them instead of
+    rebuilding them at every evaluation (inside a simulation's loop XLA does not hoist that
+    copy out of a `lax.cond`; it cost about 8 us per profile evaluation site on the CPU):
+    `rows`, the spline's intervals as rows `[x_i, c3, c2, c1, c0]` (`coefficient_rows`),
+    and `buckets`, the interval table of `interval` (`bucket_rows`: each bucket's first
+    interval and the knots that may follow it), with its static bucket width
+    `interval_step`. Every evaluation (`z`, `dz`, `d2z`, `z_and_slope`, and
+    `geometry.profile_values`) goes through them. They are derived together from the
+    knots: build a changed profile with `from_points`, never by replacing one field.
     """
 
     rows: jax.Array
@@ -115,13 +114,11 @@ class Profile(eqx.Module):
                 f"{label}: profile spans only {span * 1e3:.4g} mm; at least 5 mm is needed "
                 "(were metres given where millimetres were expected?)"
             )
-        spline = scipy.interpolate.CubicSpline(y, z, bc_type="not-a-knot")
+        spline = not_a_knot_spline(y, z)
         start, step, span = _interval_table(y)
-        knots = spline.x
-        return cls(rows=host_array(coefficient_rows(knots, spline.c)),
-                   buckets=host_array(bucket_rows(knots, start, span)), y_min=float(y[0]),
-                   y_max=float(y[-1]), kind=kind, interval_step=step,
-                   name=name)
+        return cls(rows=host_array(coefficient_rows(y, spline.c)),
+                   buckets=host_array(bucket_rows(y, start, span)), y_min=float(y[0]),
+                   y_max=float(y[-1]), kind=kind, interval_step=step, name=name)
 
     def interval(self, y_clipped):
         """Index i of the spline interval `[x_i, x_i+1)` holding `y_clipped` (in `[y_min,
@@ -204,6 +201,13 @@ class Profile(eqx.Module):
     def contains(self, y):
         """True where `y` lies on the tabulated profile."""
         return (y >= self.y_min) & (y <= self.y_max)
+
+
+def not_a_knot_spline(y, z) -> scipy.interpolate.CubicSpline:
+    """The profile's cubic spline through `(y, z)` [m] (NumPy arrays, `y` ascending): the
+    not-a-knot end conditions, fitted in NumPy so that building a profile compiles
+    nothing."""
+    return scipy.interpolate.CubicSpline(y, z, bc_type="not-a-knot")
 
 
 def _interval_table(knots: np.ndarray):

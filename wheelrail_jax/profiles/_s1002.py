@@ -29,9 +29,8 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-import scipy.interpolate
 
-from ._profile import Profile
+from ._profile import Profile, not_a_knot_spline
 
 # Section breakpoints S [mm], field side first.
 _BREAKS_MM = np.array(
@@ -100,7 +99,7 @@ def s1002_height(y):
 
 def _spline_values(y, z, y_eval):
     # NumPy evaluation: eager JAX would recompile for every refinement round's sizes.
-    return scipy.interpolate.CubicSpline(y, z, bc_type="not-a-knot")(y_eval)
+    return not_a_knot_spline(y, z)(y_eval)
 
 
 def s1002_points(spacing: float = 2.5e-4, tolerance: float = 1e-7, max_rounds: int = 12):
