@@ -1,7 +1,7 @@
 """Benchmark: what a simulation's right-hand side sees, one contact evaluation per call.
 
     python scripts/bench_rhs.py [--wheelsets 1 2 4] [--loop 200] [--repeats 5] [--quick]
-                                [--window 0.01]
+                                [--window 0.006 0.01] [--overflow flag]
 
 One `evaluate_contacts` evaluation of 1, 2 and 4 wheelsets inside a compiled
 `lax.fori_loop` of `--loop` calls (no Python dispatch): S1002 split into tread and flange
@@ -25,8 +25,15 @@ Times are microseconds per evaluation (all wheelsets together), the minimum over
 `--repeats` rounds in which every row's loop runs once (interleaved: robust on a shared
 machine whose speed changes, and fair to the ratios); compilation is timed separately.
 Ratios are against the Hertzian row of the same search mode in the same run.
-`--window` sets the non-Hertzian rows' strip window (`ContactModel.strip_window`; the
-simulations use 10 mm), default the full +-20 mm grid.
+`--window` sets the non-Hertzian rows' strip windows (`ContactModel.strip_window`: one
+half-width, or several tried in turn), default the full +-20 mm grid; `--overflow` what a
+patch reaching the last window does (`ContactModel.window_overflow`: `full_grid`, the
+default, or `flag`). The simulations use `--window 0.01 --overflow flag`
+(`normal.DEFAULT_WINDOW`); the patches here stay inside 6 mm.
+
+On the 2-vCPU development VM a process runs at one of two speeds, drawn at start-up: the
+Hertzian row takes 39-42 us or 58-66 us for 2 wheelsets, and the non-Hertzian rows slow
+down less, so a slow process shows smaller ratios. Compare ratios of fast processes.
 """
 
 from __future__ import annotations
@@ -138,18 +145,23 @@ def main(argv=None):
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--quick", action="store_true",
                         help="only Delta s = 0.2 mm, Delta theta = 5 deg for nonhertz")
-    parser.add_argument("--window", type=float, default=None,
-                        help="strip window [m] of the non-Hertzian rows (ContactModel."
+    parser.add_argument("--window", type=float, nargs="+", default=None,
+                        help="strip window(s) [m] of the non-Hertzian rows (ContactModel."
                              "strip_window; default: the full +-20 mm grid)")
+    parser.add_argument("--overflow", choices=[o.value for o in wr.WindowOverflow],
+                        default=wr.WindowOverflow.FULL_GRID.value,
+                        help="ContactModel.window_overflow of the non-Hertzian rows")
     args = parser.parse_args(argv)
     combos = [(2e-4, 5.0)] if args.quick else COMBINATIONS
+    window = None if args.window is None else tuple(args.window)
     warm = accepts_guess(find_contacts)
     warm_pipeline = warm and accepts_guess(wr.evaluate_contacts)
     modes = ["cold"] + (["warm"] if warm_pipeline else [])
     print(f"device: {jax.devices()[0].device_kind} ({jax.default_backend()}); "
           f"fori_loop of {args.loop} evaluations; us per evaluation (minimum of {args.repeats}"
           f" interleaved rounds); non-Hertzian strip window: "
-          f"{'full grid' if args.window is None else f'{args.window * 1e3:g} mm'}")
+          f"{'full grid' if args.window is None else ', '.join(f'{w * 1e3:g}' for w in args.window) + ' mm'}"
+          f"{'' if args.window is None else f' ({args.overflow} beyond)'}")
     print(f"{'wheelsets':>9} {'row':>28} {'us/eval':>9} {'ratio':>6} {'compile s':>9}")
     for n in args.wheelsets:
         geometry, track, base = setup(n)
@@ -162,12 +174,12 @@ def main(argv=None):
                                      base, args.loop), hertz)
             for ds, dth in combos:
                 model = wr.ContactModel(method="nonhertz", ds=ds, dtheta=math.radians(dth),
-                                        strip_window=args.window)
+                                        strip_window=window, window_overflow=args.overflow)
                 rows[f"nonhertz {ds * 1e3:.1f}mm/{dth:g}deg {mode}"] = (
                     make_loop(mode, model, geometry, track, base, args.loop), hertz)
             for ds in sorted({ds for ds, _ in combos}):
                 model = wr.ContactModel(method="nonhertz", ds=ds, kp_quadrature="strips",
-                                        strip_window=args.window)
+                                        strip_window=window, window_overflow=args.overflow)
                 rows[f"nonhertz {ds * 1e3:.1f}mm strips {mode}"] = (
                     make_loop(mode, model, geometry, track, base, args.loop), hertz)
         compile_s = {label: compile_loop(run) for label, (run, _) in rows.items()}

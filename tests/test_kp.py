@@ -543,7 +543,9 @@ def test_pipeline_window_and_contactless_zone_match_the_full_grid():
     """`evaluate_contacts` on S1002 / UIC60 1:40 with the flange clear of the rail: the
     10 mm strip window gives the full +-20 mm grid's forces, patches and SDEC to 1e-12;
     the flange zone, skipped without contact, reports finite zeros; a 4 mm window that
-    the tread patch outgrows is flagged `truncated`, never silently cut."""
+    the tread patch outgrows is recomputed on the full grid (`WindowOverflow.FULL_GRID`,
+    the default: the full grid's results), on the next window of a tuple (4 mm, 10 mm),
+    or flagged `truncated` (`FLAG`), never silently cut."""
     import wheelrail_jax as wr
     from wheelrail_jax.rigid import planar_contact_height
 
@@ -554,29 +556,39 @@ def test_pipeline_window_and_contactless_zone_match_the_full_grid():
     state = wr.WheelsetState(y=2e-3, z=z0 - 6e-5, roll=roll0)
     velocity, omega = jnp.array([10.0, 0.0, 0.0]), jnp.array([0.0, 10.0 / 0.46, 0.0])
 
-    def run(window):
+    def run(window, overflow=wr.WindowOverflow.FULL_GRID):
         model = wr.ContactModel(method="nonhertz", ds=4e-4, dtheta=math.radians(10.0),
-                                strip_window=window)
+                                strip_window=window, window_overflow=overflow)
         return jax.jit(lambda s: wr.evaluate_contacts(model, geometry, track, s, velocity, omega))(state)
 
-    full, windowed, narrow = run(None), run(0.01), run(0.004)
+    full, windowed = run(None), run(0.01)
+    recomputed, cascade, narrow = run(0.004), run((0.004, 0.01), "flag"), run(0.004, "flag")
     tread, flange = (slice(None), 0), (slice(None), 1)
     assert bool(jnp.all(full.in_contact[tread])) and not bool(jnp.any(full.in_contact[flange]))
     assert windowed.patch.y.shape[-1] == 51 and full.patch.y.shape[-1] == 101
-    for name in ("normal_force", "max_pressure", "a", "b", "psi", "length", "width", "area",
-                 "fx", "fy", "mz", "force"):
-        np.testing.assert_allclose(getattr(windowed, name), getattr(full, name), rtol=1e-12,
-                                   atol=1e-12, err_msg=name)
-    assert not bool(jnp.any(windowed.truncated))
-    for res in (full, windowed):
+    assert recomputed.patch.y.shape[-1] == cascade.patch.y.shape[-1] == narrow.patch.y.shape[-1] == 21
+    for res in (windowed, recomputed, cascade):
+        for name in ("normal_force", "max_pressure", "a", "b", "psi", "length", "width", "area",
+                     "fx", "fy", "mz", "force"):
+            np.testing.assert_allclose(getattr(res, name), getattr(full, name), rtol=1e-12,
+                                       atol=1e-12, err_msg=name)
+        assert not bool(jnp.any(res.truncated))
+    np.testing.assert_allclose(recomputed.patch.g_und[tread], full.patch.g_und[tread][..., 40:61],
+                               rtol=1e-13, atol=0.0)
+    for res in (full, windowed, recomputed):
         for name in ("normal_force", "a", "b", "length", "width", "area", "fx", "fy"):
             value = getattr(res, name)[flange]
             assert bool(jnp.all(value == 0.0)), name
         assert all(bool(jnp.all(jnp.isfinite(v))) for v in jax.tree_util.tree_leaves(res)
                    if jnp.issubdtype(v.dtype, jnp.floating) and v is not res.contacts.unknowns)
     assert bool(jnp.all(narrow.truncated[tread]))
+    assert not np.allclose(narrow.normal_force[tread], full.normal_force[tread], rtol=1e-3)
     with pytest.raises(ValueError, match="strip_window"):
         wr.ContactModel(method="nonhertz", ds=4e-4, strip_window=0.003)
+    with pytest.raises(ValueError, match="increase"):
+        wr.ContactModel(method="nonhertz", ds=4e-4, strip_window=(0.01, 0.004))
+    with pytest.raises(ValueError, match="window_overflow"):
+        wr.ContactModel(method="nonhertz", ds=4e-4, strip_window=0.004, window_overflow="cut")
 
 
 def test_pipeline_strip_quadrature_agrees_with_eq49():

@@ -33,8 +33,9 @@ def test_chunks_compile_once_and_columns(short, tmp_path, caplog):
     finally:
         jax.config.update("jax_log_compiles", False)
     assert res.status == "completed"
-    chunk_compiles = [r for r in caplog.records if "chunk" in r.getMessage() and "ompil" in r.getMessage()]
-    assert len(chunk_compiles) <= 2  # lowering and compiling the one chunk function, once
+    # One compilation request for every chunk (served by XLA or by the persistent cache).
+    chunk_compiles = [r for r in caplog.records if r.getMessage().startswith("Compiling jit(chunk)")]
+    assert len(chunk_compiles) == 1
     t = res.columns["time_s"]
     np.testing.assert_allclose(t, np.arange(13) * 0.005, atol=1e-12)
     expected = ["time_s", "ws1_s_m", "ws1_y_m", "ws1_z_m", "ws1_roll_rad", "ws1_yaw_rad"]

@@ -26,8 +26,8 @@ else:
 _EXPORTS = {
     "compilation": ("enable_compilation_cache",),
     "contact": ("ContactModel", "ContactResult", "CreepLaw", "DampingLaw", "KPQuadrature",
-                "KPScaling", "Method", "StaticSolution", "default_kbtnh_table",
-                "evaluate_contacts", "static_contact", "wheelset_load"),
+                "KPScaling", "Method", "StaticSolution", "WindowOverflow",
+                "default_kbtnh_table", "evaluate_contacts", "static_contact", "wheelset_load"),
     "creepage": ("creepages",),
     "detection": ("ContactPoints", "find_contacts", "scan_gaps"),
     "geometry": ("WheelsetGeometry", "WheelsetState", "wheelset_rotation"),
@@ -126,7 +126,8 @@ __all__ = [
     "KbtnhTable", "generate_table", "load_table", "save_table",
     # pipeline
     "enable_compilation_cache", "ContactModel", "ContactResult", "Method", "CreepLaw",
-    "KPQuadrature", "KPScaling", "DampingLaw", "StaticSolution", "default_kbtnh_table",
+    "KPQuadrature", "KPScaling", "DampingLaw", "StaticSolution", "WindowOverflow",
+    "default_kbtnh_table",
     "evaluate_contacts", "static_contact", "wheelset_load",
     # dynamics
     "VehicleParameters", "VehicleModel", "MotionState", "build_vehicle", "Scenario",

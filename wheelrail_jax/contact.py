@@ -54,7 +54,7 @@ from .patch import (
     hertz_ellipse_from_penetration,
     profile_to_patch_map,
     sdec_parameters,
-    strip_window_half_width,
+    strip_windows,
 )
 from .tangential import Polach, kbtnh_forces
 from .tables_location import find_kbtnh_table
@@ -68,6 +68,7 @@ __all__ = [
     "KPQuadrature",
     "KPScaling",
     "Method",
+    "WindowOverflow",
     "evaluate_contacts",
     "wheelset_load",
     "static_contact",
@@ -109,6 +110,16 @@ class KPQuadrature(str, enum.Enum):
 
     POLAR = "polar"
     STRIPS = "strips"
+
+
+class WindowOverflow(str, enum.Enum):
+    """What `evaluate_contacts` does where a KP patch reaches the end of the strip window
+    (`ContactModel.strip_window`): `FULL_GRID` recomputes the zone's batch on the full
+    `max_half_width` grid (the results are then the full grid's), `FLAG` keeps the window's
+    results and flags them `truncated`."""
+
+    FULL_GRID = "full_grid"
+    FLAG = "flag"
 
 
 class DampingLaw(str, enum.Enum):
@@ -189,13 +200,18 @@ class ContactModel(eqx.Module):
       narrow flange patches, and a third of its time; `dtheta` is then not used).
     - `max_half_width`: largest patch extent on either side of the contact point [m]
       (static, default 20 mm); patches reaching it are flagged `truncated`.
-    - `strip_window`: static half-width [m] of a strip window around the contact point
-      (`normal.kp_contacts`), or None (default) for the full `max_half_width` grid. The
-      window holds the same strips y_i = i ds and polar radii, so the results are the full
-      grid's; a patch reaching the window's end is flagged `truncated` (a simulation
-      counts such samples in its summary: rerun with a wider window). Simulations use a
-      10 mm window (`normal.DEFAULT_WINDOW`; tread patches at the paper's loads reach
-      5-8 mm from Q): half the strips and radii of the default grid.
+    - `strip_window`: static half-width [m] of a strip window around the contact point,
+      or a tuple of increasing half-widths tried in turn (`normal.kp_contacts`), or None
+      (default) for the full `max_half_width` grid. A window holds the same strips
+      y_i = i ds and polar radii, so a patch inside it gives the full grid's results; a
+      zone's batch with a patch reaching a window goes on to the next one. Simulations use
+      10 mm (`normal.DEFAULT_WINDOW`, half the strips of the default grid); on tangent
+      track near the bogie load the patches stay within 6 mm (a third of the strips).
+    - `window_overflow`: static `WindowOverflow`, what a patch reaching the last window
+      does: `"full_grid"` (default) recomputes the zone's batch on the full grid,
+      `"flag"` flags it `truncated` (simulations, which count such samples in their
+      summary). Every window level is a `lax.cond`: under `vmap` all branches run, so a
+      vmapped batch of static cases is cheaper without a window.
     - `tangential`: static `CreepLaw`, `"kbtnh"` (eq. 52-56; default for `"nonhertz"`) or
       `"polach"` (eq. 51; default for `"hertz"`, on the Hertz ellipse or the
       SDEC-equivalent ellipse). `"kbtnh"` with `"hertz"` treats the ellipse as an SDEC
@@ -221,7 +237,12 @@ class ContactModel(eqx.Module):
         static=True, default=KPQuadrature.POLAR, converter=_enum(KPQuadrature, "kp_quadrature")
     )
     max_half_width: float = eqx.field(static=True, default=0.02)
-    strip_window: float | None = eqx.field(static=True, default=None)
+    strip_window: float | tuple[float, ...] | None = eqx.field(
+        static=True, default=None, converter=lambda w: tuple(w) if isinstance(w, (list, tuple)) else w
+    )
+    window_overflow: WindowOverflow = eqx.field(
+        static=True, default=WindowOverflow.FULL_GRID, converter=_enum(WindowOverflow, "window_overflow")
+    )
     tangential: CreepLaw | None = eqx.field(static=True, default=None, converter=_optional_enum(CreepLaw, "tangential"))
     kbtnh_table: object = None
     polach: Polach = Polach()
@@ -245,7 +266,7 @@ class ContactModel(eqx.Module):
             raise ValueError(
                 f"max_half_width must lie in (10 ds, 0.05 m], got {self.max_half_width}"
             )
-        strip_window_half_width(self.ds, self.max_half_width, self.strip_window, "strip_window")
+        strip_windows(self.ds, self.max_half_width, self.strip_window, "strip_window")
         check_range("epsilon", self.epsilon, 0.0, 1.0, low_open=True)
         check_range("friction coefficient", self.friction, 0.0)
         check_range("the coefficient of restitution", self.restitution, 0.0, 1.0,
@@ -308,7 +329,8 @@ def _nonhertz_zone(model: ContactModel, zone_profile, rail_profile, contacts: Co
         zone_profile, rail_profile, contacts.wheel_y, contacts.rail_y, wheel_map, rail_map,
         delta, contacts.rolling_radius_q, model.epsilon, model.material, ds=model.ds,
         max_half_width=model.max_half_width, dtheta=model.dtheta,
-        scaling=model.kp_scaling.value, window=model.strip_window, fallback=False,
+        scaling=model.kp_scaling.value, window=model.strip_window,
+        fallback=model.window_overflow == WindowOverflow.FULL_GRID,
         quadrature=model.kp_quadrature.value,
     )
 

@@ -74,6 +74,7 @@ from ..patch import (
     kp_patch_from_profiles,
     sqrt_linear_integral,
     strip_grid,
+    strip_windows,
 )
 from ._damping import DampingState, damping_factor, reference_velocity
 
@@ -91,8 +92,10 @@ __all__ = [
 ]
 
 
-# Half-width [m] of the strip window of `kp_contacts`: wheel tread patches near the bogie
-# load reach 5-8 mm from Q; wider patches make the batch fall back to the full grid.
+# Half-width [m] of the simulations' strip window: no patch of the shipped scenarios reaches
+# it. A 6 mm window first holds the bogie's patches on tangent track, but in the vehicle's
+# 300 m curve 13 % of the contact samples reach 6 mm and their zone's batch is then
+# evaluated twice: 6 then 10 mm took 62.8-67.4 s there against 56.1-58.2 s (2026-12-18).
 DEFAULT_WINDOW = 0.01
 # Quadratures of eq. 48: the paper's polar trapezoidal rule (eq. 49) or exact strip integrals.
 KP_QUADRATURES = ("polar", "strips")
@@ -154,31 +157,34 @@ def _polar_integrals(patch: KPPatch, dtheta: float, dr: float, max_radius: float
     is one gather of a contiguous row (`interpolate_on_strips` per contact gathers each
     value separately: 2.2x the time for four contacts on the CPU). The same rows hold the
     mirrored strips, so one gather serves the rays theta and pi - theta (y -> -y; 0.8x the
-    time). For more contacts those rows outgrow the cache (`_constant_index_values`). The
+    time). The polar points' strip intervals and weights are NumPy constants of the static
+    grid (`_polar_grid`; computed in the loop they cost 6 us of the 88 of a two-wheelset
+    call). For more contacts those rows outgrow the cache (`_constant_index_values`). The
     values are those of `interpolate_on_strips`."""
     n_theta = kp_angle_count(dtheta)
     n_r = kp_radius_count(dr, max_radius)
     step = math.pi / n_theta
     half = n_theta // 2 + 1  # rays 0 ... pi/2; the others are their mirror images
-    weights = jnp.full((n_theta + 1,), step).at[0].set(0.5 * step).at[-1].set(0.5 * step)
-    r = jnp.arange(n_r + 1) * dr
+    weights = np.full((n_theta + 1,), step)
+    weights[[0, -1]] = 0.5 * step
+    r = np.arange(n_r + 1) * dr
+    r_mid = 0.5 * (r[:-1] + r[1:])
+    # (numerator, denominator) weights of every radial interval of every ray: one
+    # contraction (the two sums over r and theta were 2-4 us slower for four contacts)
+    ray_weights = np.stack([weights[:, None] * r_mid,
+                            np.broadcast_to(weights[:, None], (n_theta + 1, n_r))])
     batch = patch.x_lead_sq.shape[:-1]
     values = patch.x_lead_sq.reshape((-1, patch.x_lead_sq.shape[-1]))  # (contacts, m)
     if values.shape[0] >= _CONSTANT_INDEX_CONTACTS:
         u = _all_rays(*_constant_index_values(values, patch.ds, half, step, n_r, dr), 1, n_theta)
     else:
-        theta = jnp.arange(half) * step
-        y = r[None, :] * jnp.cos(theta)[:, None]
-        x_sq = ((r[None, :] * jnp.sin(theta)[:, None]) ** 2)[..., None]
         values = values.T  # (m, contacts)
         m, count = values.shape
-        t = y / patch.ds + (m - 1) // 2
-        k = jnp.clip(jnp.floor(t), 0, m - 2).astype(jnp.int32)
-        frac = (t - k)[..., None]
+        k, frac, on_grid, x_sq = _polar_grid(m, patch.ds, half, step, n_r, dr)
+        frac, on_grid, x_sq = frac[..., None], on_grid[..., None], x_sq[..., None]
         mirrored = values[::-1]
         table = jnp.concatenate([values[:-1], values[1:], mirrored[:-1], mirrored[1:]], axis=1)
         rows = table[k]  # (half rays, r, 4 contacts)
-        on_grid = ((t >= 0.0) & (t <= m - 1))[..., None]
 
         def interpolated(first):
             low, high = rows[..., first:first + count], rows[..., first + count:first + 2 * count]
@@ -187,11 +193,20 @@ def _polar_integrals(patch: KPPatch, dtheta: float, dr: float, max_radius: float
         u = jnp.moveaxis(_all_rays(interpolated(0), interpolated(2 * count), 0, n_theta), -1, 0)
     # u: (contacts, theta, r)
     pieces = sqrt_linear_integral(u, dr)
-    r_mid = 0.5 * (r[:-1] + r[1:])
-    denominator = jnp.sum(weights * jnp.sum(pieces, axis=-1), axis=-1)
-    numerator = jnp.sum(weights * jnp.sum(pieces * r_mid, axis=-1), axis=-1)
+    numerator, denominator = jnp.einsum("ctr,ktr->kc", pieces, ray_weights)
     radial_truncation = jnp.any(u[..., -1] > 0.0, axis=-1)
     return tuple(v.reshape(batch) for v in (numerator, denominator, radial_truncation))
+
+
+def _polar_grid(m: int, ds: float, half: int, step: float, n_r: int, dr: float):
+    """The polar points of rays 0 ... pi/2 on a grid of `m` strips (Q at the middle one):
+    the strip interval k and weight of the linear interpolation at y = r cos(theta), whether
+    y lies on the grid, and x^2 = (r sin(theta))^2. NumPy arrays (half, n_r + 1)."""
+    theta = np.arange(half) * step
+    r = np.arange(n_r + 1) * dr
+    t = r[None, :] * np.cos(theta)[:, None] / ds + (m - 1) // 2
+    k = np.clip(np.floor(t), 0, m - 2).astype(np.int32)
+    return k, t - k, (t >= 0.0) & (t <= m - 1), (r[None, :] * np.sin(theta)[:, None]) ** 2
 
 
 def _all_rays(direct, mirror, axis: int, n_theta: int):
@@ -210,14 +225,7 @@ def _constant_index_values(values, ds, half, step, n_r, dr):
     m): each contact's strips gathered at indices that depend only on the static grid
     (NumPy constants), 0.6x the time of the shared rows at 1024 contacts and 1.4x at 4
     (2-core CPU, 2026-12-18)."""
-    m = values.shape[-1]
-    theta = np.arange(half) * step
-    r = np.arange(n_r + 1) * dr
-    t = r[None, :] * np.cos(theta)[:, None] / ds + (m - 1) // 2
-    k = np.clip(np.floor(t), 0, m - 2).astype(np.int32)
-    frac = t - k
-    on_grid = (t >= 0.0) & (t <= m - 1)
-    x_sq = (r[None, :] * np.sin(theta)[:, None]) ** 2
+    k, frac, on_grid, x_sq = _polar_grid(values.shape[-1], ds, half, step, n_r, dr)
 
     def interpolated(v):
         return jnp.where(on_grid, v[:, k] * (1.0 - frac) + v[:, k + 1] * frac, -1.0) - x_sq
@@ -432,7 +440,7 @@ def kp_contacts(
     max_half_width: float = 0.02,
     dtheta: float = math.radians(5.0),
     scaling: str = "constant",
-    window: float | None = DEFAULT_WINDOW,
+    window: float | tuple[float, ...] | None = DEFAULT_WINDOW,
     fallback: bool = True,
     iterations: int = DEFAULT_NEWTON_ITERATIONS,
     quadrature: str = "polar",
@@ -443,15 +451,15 @@ def kp_contacts(
 
     Every contact is first evaluated on a strip window of half-width `window` around its
     contact point (same strips y_i = i ds, polar radii up to the window, Delta r = ds): a
-    patch inside the window gives the same results as on the full grid. If any patch of
-    the batch reaches the window's end (strips or radii), the whole batch is recomputed on
-    the full `max_half_width` grid (one `lax.cond` on a scalar: under an outer `vmap` both
-    branches run); a patch reaching `max_half_width` is flagged `truncated` as before.
-    With `fallback=False` the window is all: a patch reaching it is flagged `truncated`.
-    In a compiled loop of `evaluate_contacts` calls for two wheelsets the fallback, not
-    taken, adds 1-6 us to the 136-168 us of a call and 3 s to the loop's 18-19 s of
-    compilation (2-core CPU, 2026-12-18); the contact pipeline uses `fallback=False`, so
-    `ContactModel.strip_window` flags the patches that reach it.
+    patch inside the window gives the same results as on the full grid. `window` may be a
+    tuple of increasing half-widths: if any patch of the batch reaches a window's end
+    (strips or radii), the whole batch is evaluated on the next one (one `lax.cond` on a
+    scalar each: under an outer `vmap` every branch runs). With `fallback` a patch
+    reaching the last window sends the batch to the full `max_half_width` grid, where a
+    patch reaching its end is flagged `truncated`; with `fallback=False` the last window
+    is all: a patch reaching it is flagged `truncated`. Each level is a copy of the
+    patch and force in the compiled program: in a simulation's loop a level not taken
+    costs 1-6 us per call and 3-7 s of compilation (2-core CPU, 2026-12-18).
 
     Batches of more than `chunk` contacts are evaluated `chunk` contacts at a time
     (`lax.map`; the fallback then applies per chunk). A chunk, or a batch of at most
@@ -463,9 +471,10 @@ def kp_contacts(
 
     **Arguments:** as `patch.kp_patch_from_profiles` and `kp_normal_force`, with a leading
     batch axis on `wheel_y`, `rail_y` (n,), `wheel_map`, `rail_map` (n, 2, 2), `delta`,
-    `rolling_radius` (n,); `epsilon` a scalar or (n,); `window` [m] (static; None or
-    >= `max_half_width`: the full grid only); `fallback`, `quadrature` (static); `chunk`
-    (static, >= 1) contacts per evaluation.
+    `rolling_radius` (n,); `epsilon` a scalar or (n,); `window` [m] (static: a half-width
+    or a tuple of increasing ones; None, or windows as wide as `max_half_width`: the full
+    grid only); `fallback`, `quadrature` (static); `chunk` (static, >= 1) contacts per
+    evaluation.
 
     **Returns:** `(KPPatch, KPNormal)` with leading axis n. The patch's strip arrays (`y`,
     `g_und`, `x_lead_sq`, `x_lead`, `inside`, `epsilon`) cover the window only; its scalar
@@ -482,7 +491,8 @@ def kp_contacts(
                    for v, shape in ((wheel_y, ()), (rail_y, ()), (wheel_map, (2, 2)),
                                     (rail_map, (2, 2)), (delta, ()), (rolling_radius, ()),
                                     (epsilon, ())))
-    first_grid = max_half_width if window is None or window >= max_half_width else window
+    levels = strip_windows(ds, max_half_width, tuple(window) if isinstance(window, list) else window)
+    first_grid = levels[0]
 
     def run(half_width, args):
         def one(yw, yr, mw, mr, d, radius, e):
@@ -494,35 +504,35 @@ def kp_contacts(
         patch = jax.vmap(one)(*args)
         return patch, kp_normal_force(patch, material, dtheta=dtheta, quadrature=quadrature)
 
-    def windowed(args):
-        small = run(first_grid, args)
-        if first_grid == max_half_width:
-            return small
-        if not fallback:
-            return small
-        m = small[0].y.shape[-1]
+    def cropped(result, m):
+        patch, normal = result
+        start = (patch.y.shape[-1] - m) // 2
+        crop = lambda v: v[:, start:start + m]  # noqa: E731
+        fields = lambda p: (p.y, p.g_und, p.x_lead_sq, p.x_lead, p.inside, p.epsilon)  # noqa: E731
+        return eqx.tree_at(fields, patch, tuple(crop(v) for v in fields(patch))), normal
 
-        def full_grid():
-            patch, normal = run(max_half_width, args)
-            start = (patch.y.shape[-1] - m) // 2
-            crop = lambda v: v[:, start:start + m]  # noqa: E731
-            return eqx.tree_at(
-                lambda p: (p.y, p.g_und, p.x_lead_sq, p.x_lead, p.inside, p.epsilon),
-                patch,
-                tuple(crop(v) for v in (patch.y, patch.g_und, patch.x_lead_sq, patch.x_lead,
-                                         patch.inside, patch.epsilon)),
-            ), normal
-
-        return jax.lax.cond(jnp.any(small[1].truncated), full_grid, lambda: small)
+    def from_level(level, args):
+        """The first of `levels[level:]` (then the full grid, with `fallback`) that holds
+        every patch of the batch."""
+        result = run(levels[level], args)
+        if level + 1 < len(levels):
+            wider = lambda: from_level(level + 1, args)  # noqa: E731
+        elif fallback and levels[level] < max_half_width:
+            wider = lambda: run(max_half_width, args)  # noqa: E731
+        else:
+            return result
+        m = result[0].y.shape[-1]
+        return jax.lax.cond(jnp.any(result[1].truncated), lambda: cropped(wider(), m),
+                            lambda: result)
 
     def evaluated(args):
         def no_contact():
-            shapes = jax.eval_shape(lambda: windowed(args))
+            shapes = jax.eval_shape(lambda: from_level(0, args))
             zeros = jax.tree_util.tree_map(lambda v: jnp.zeros(v.shape, v.dtype), shapes)
             grid = strip_grid(ds, first_grid)
             return eqx.tree_at(lambda r: r[0].y, zeros, jnp.broadcast_to(grid, zeros[0].y.shape))
 
-        return jax.lax.cond(jnp.any(args[4] > 0.0), lambda: windowed(args), no_contact)
+        return jax.lax.cond(jnp.any(args[4] > 0.0), lambda: from_level(0, args), no_contact)
 
     if n <= chunk:
         return evaluated(inputs)

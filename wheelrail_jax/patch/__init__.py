@@ -30,6 +30,7 @@ from ._kp import (
     rolling_radius_q,
     sqrt_linear_integral,
     strip_window_half_width,
+    strip_windows,
 )
 from ._sdec import (
     SDECParameters,
@@ -62,6 +63,7 @@ __all__ = [
     "rolling_radius_q",
     "sqrt_linear_integral",
     "strip_window_half_width",
+    "strip_windows",
     "SDECParameters",
     "sdec_from_dimensions",
     "sdec_parameters",

@@ -65,6 +65,7 @@ __all__ = [
     "interpolate_on_strips",
     "MIN_WINDOW_STRIPS",
     "strip_window_half_width",
+    "strip_windows",
 ]
 
 DEFAULT_EPSILON = 0.55
@@ -99,11 +100,11 @@ def sqrt_linear_integral(u, width):
     pa, pb = pos[..., :-1], pos[..., 1:]
     both = pa & pb
     one = pa ^ pb
-    # both > 0: (b^1.5 - a^1.5)/(b - a) = (a + sqrt(ab) + b)/(sqrt(a) + sqrt(b))
-    full = (a + sa * sb + b) / jnp.where(both, sa + sb, 1.0)
-    # one end in contact: the root lies inside, P(end in contact) / |b - a|
-    part = (a * sa + b * sb) / jnp.where(one, jnp.abs(b - a), 1.0)
-    return (2.0 / 3.0) * width * jnp.where(both, full, jnp.where(one, part, 0.0))
+    # both > 0: (b^1.5 - a^1.5)/(b - a) = (a + sqrt(ab) + b)/(sqrt(a) + sqrt(b));
+    # one end in contact: the root lies inside, P(end in contact) / |b - a|. One division.
+    numerator = jnp.where(both, a + sa * sb + b, jnp.where(one, a * sa + b * sb, 0.0))
+    denominator = jnp.where(both, sa + sb, jnp.where(one, jnp.abs(b - a), 1.0))
+    return (2.0 / 3.0) * width * (numerator / denominator)
 
 
 def interpolate_on_strips(values, y, ds: float, outside=-1.0):
@@ -282,6 +283,23 @@ def kp_patch(
         off_profile=in_contact & off,
         ds=float(ds),
     )
+
+
+def strip_windows(ds: float, max_half_width: float, window, name: str = "strip window"
+                  ) -> tuple[float, ...]:
+    """The strip windows [m] tried in turn (`normal.kp_contacts`): `window` is a half-width,
+    a tuple of increasing half-widths, or None (the full grid). Each is checked as by
+    `strip_window_half_width`; a window as wide as `max_half_width` is the full grid, the
+    last level. Raises ValueError naming `name`."""
+    widths = window if isinstance(window, tuple) else (window,)
+    if not widths or (len(widths) > 1 and None in widths):
+        raise ValueError(f"{name} must be a half-width, increasing half-widths [m] or None, "
+                         f"got {window!r}")
+    levels = tuple(strip_window_half_width(ds, max_half_width, w, name) for w in widths)
+    if any(b <= a for a, b in zip(levels, levels[1:])):
+        raise ValueError(f"{name} half-widths must increase, got {window!r}")
+    narrower = tuple(w for w in levels if w < max_half_width)
+    return narrower + ((float(max_half_width),) if len(narrower) < len(levels) else ())
 
 
 def strip_window_half_width(ds: float, max_half_width: float, window: float | None,

@@ -30,7 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..contact import ContactModel
+from ..contact import ContactModel, WindowOverflow
 from ..geometry import WheelsetGeometry
 from ..materials import Material
 from ..multibody import MotionState, VehicleModel, build_vehicle
@@ -102,6 +102,7 @@ def contact_model(scenario: Scenario) -> ContactModel:
         kp_scaling=c.kp_scaling, kp_quadrature=c.kp_quadrature, ds=c.ds_m,
         dtheta=math.radians(c.dtheta_deg),
         strip_window=DEFAULT_WINDOW if DEFAULT_WINDOW >= MIN_WINDOW_STRIPS * c.ds_m else None,
+        window_overflow=WindowOverflow.FLAG,
         restitution=c.restitution, damping_law=c.damping_law,
     )
 
@@ -486,9 +487,10 @@ def simulate(scenario, *, out_dir=None, progress=True) -> SimulationResult:
 
 
 def _window_text(contact: ContactModel) -> str:
-    if contact.strip_window is None:
+    if contact.strip_window is None or contact.window_overflow == WindowOverflow.FULL_GRID:
         return f"max_half_width = {contact.max_half_width * 1e3:g} mm"
-    return f"{contact.strip_window * 1e3:g} mm around the contact point"
+    last = contact.strip_window[-1] if isinstance(contact.strip_window, tuple) else contact.strip_window
+    return f"{last * 1e3:g} mm around the contact point"
 
 
 def _result_message(result) -> str:
