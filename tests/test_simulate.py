@@ -33,9 +33,10 @@ def test_chunks_compile_once_and_columns(short, tmp_path, caplog):
     finally:
         jax.config.update("jax_log_compiles", False)
     assert res.status == "completed"
-    # One compilation request for every chunk (served by XLA or by the persistent cache).
+    # At most one compilation request for all three chunks (served by XLA or by the
+    # persistent cache; none when the demo test in this worker compiled it already).
     chunk_compiles = [r for r in caplog.records if r.getMessage().startswith("Compiling jit(chunk)")]
-    assert len(chunk_compiles) == 1
+    assert len(chunk_compiles) <= 1
     t = res.columns["time_s"]
     np.testing.assert_allclose(t, np.arange(13) * 0.005, atol=1e-12)
     expected = ["time_s", "ws1_s_m", "ws1_y_m", "ws1_z_m", "ws1_roll_rad", "ws1_yaw_rad"]
