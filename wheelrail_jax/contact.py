@@ -113,8 +113,8 @@ class KPQuadrature(str, enum.Enum):
 
 
 class WindowOverflow(str, enum.Enum):
-    """What `evaluate_contacts` does where a KP patch reaches the end of the strip window
-    (`ContactModel.strip_window`): `FULL_GRID` recomputes the zone's batch on the full
+    """What `evaluate_contacts` does where a KP patch reaches the end of the last strip
+    window (`ContactModel.strip_window`): `FULL_GRID` recomputes the zone's batch on the full
     `max_half_width` grid (the results are then the full grid's), `FLAG` keeps the window's
     results and flags them `truncated`."""
 

@@ -491,7 +491,7 @@ def kp_contacts(
                    for v, shape in ((wheel_y, ()), (rail_y, ()), (wheel_map, (2, 2)),
                                     (rail_map, (2, 2)), (delta, ()), (rolling_radius, ()),
                                     (epsilon, ())))
-    levels = strip_windows(ds, max_half_width, tuple(window) if isinstance(window, list) else window)
+    levels = strip_windows(ds, max_half_width, window)
     first_grid = levels[0]
 
     def run(half_width, args):

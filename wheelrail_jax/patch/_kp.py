@@ -288,10 +288,10 @@ def kp_patch(
 def strip_windows(ds: float, max_half_width: float, window, name: str = "strip window"
                   ) -> tuple[float, ...]:
     """The strip windows [m] tried in turn (`normal.kp_contacts`): `window` is a half-width,
-    a tuple of increasing half-widths, or None (the full grid). Each is checked as by
+    a tuple (or list) of increasing half-widths, or None (the full grid). Each is checked as by
     `strip_window_half_width`; a window as wide as `max_half_width` is the full grid, the
     last level. Raises ValueError naming `name`."""
-    widths = window if isinstance(window, tuple) else (window,)
+    widths = tuple(window) if isinstance(window, (tuple, list)) else (window,)
     if not widths or (len(widths) > 1 and None in widths):
         raise ValueError(f"{name} must be a half-width, increasing half-widths [m] or None, "
                          f"got {window!r}")

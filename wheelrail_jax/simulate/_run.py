@@ -35,7 +35,7 @@ from ..geometry import WheelsetGeometry
 from ..materials import Material
 from ..multibody import MotionState, VehicleModel, build_vehicle
 from ..normal import DEFAULT_WINDOW
-from ..patch import MIN_WINDOW_STRIPS
+from ..patch import MIN_WINDOW_STRIPS, strip_windows
 from ..profiles import rail_profile, split_tread_flange, wheel_profile
 from ..rigid import centred_height
 from ..tangential import sdec_rho
@@ -487,9 +487,9 @@ def simulate(scenario, *, out_dir=None, progress=True) -> SimulationResult:
 
 
 def _window_text(contact: ContactModel) -> str:
-    if contact.strip_window is None or contact.window_overflow == WindowOverflow.FULL_GRID:
+    last = strip_windows(contact.ds, contact.max_half_width, contact.strip_window)[-1]
+    if contact.window_overflow == WindowOverflow.FULL_GRID or last == contact.max_half_width:
         return f"max_half_width = {contact.max_half_width * 1e3:g} mm"
-    last = contact.strip_window[-1] if isinstance(contact.strip_window, tuple) else contact.strip_window
     return f"{last * 1e3:g} mm around the contact point"
 
 
