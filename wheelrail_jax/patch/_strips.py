@@ -178,11 +178,10 @@ def _newton_points_jvp(iterations, primals, tangents):
     y = _newton_points(profile, y_ref, reference, m, y_strips, iterations)
 
     def residual(profile, y_ref, reference, m, y_strips):
-        z = profile.z_and_slope(y)[0]
-        return m[0, 0] * (y - y_ref) + m[0, 1] * (z - reference[0]) - y_strips
+        z, slope = profile.z_and_slope(y)
+        return m[0, 0] * (y - y_ref) + m[0, 1] * (z - reference[0]) - y_strips, slope
 
-    _, residual_dot = jax.jvp(residual, primals, tangents)
-    slope = profile.z_and_slope(y)[1]
+    _, residual_dot, slope = jax.jvp(residual, primals, tangents, has_aux=True)
     return y, -residual_dot / _bounded(m[0, 0] + m[0, 1] * slope)
 
 
